@@ -1,0 +1,313 @@
+"""highway-env's IDM/MOBIL traffic, vectorised over all traffic actors.
+
+This is a re-implementation of ``highway_env.vehicle.behavior.IDMVehicle`` (longitudinal
+IDM, MOBIL lane changes, the ``ControlledVehicle`` cascaded lateral controller) and of
+``Vehicle.step`` (bicycle model with slip angle), with every constant and every quirk kept:
+
+- ``acceleration`` uses the *calling* vehicle's ``DELTA``, also when MOBIL evaluates a
+  follower's acceleration;
+- distances between two vehicles are measured along the first vehicle's current lane;
+- MOBIL evaluates the left then the right side lane and the last that passes wins;
+- the lane-change timer ticks when ``timer > LANE_CHANGE_DELAY`` and resets to 0;
+- neighbours are searched on the lane and its connected next/previous lanes
+  (highway-env's ``neighbour_vehicles_connected_lanes=True``) with ``on_lane(margin=1)``.
+
+The differential test against highway-env itself (``tests/envs/test_traffic_vs_highway_env.py``)
+keeps this faithful. Everything here works on "candidate" rows: the alive actors that other
+vehicles react to (all but layout actors such as fences).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from plantrl.envs.lanes import LaneTable, wrap_to_pi
+
+# highway_env.vehicle.behavior.IDMVehicle / controller.ControlledVehicle constants.
+ACC_MAX = 6.0
+COMFORT_ACC_MAX = 3.0
+COMFORT_ACC_MIN = -5.0
+DISTANCE_WANTED = 5.0 + 5.0  # 5 m + ControlledVehicle.LENGTH
+TIME_WANTED = 1.5
+LANE_CHANGE_MIN_ACC_GAIN = 0.2
+LANE_CHANGE_MAX_BRAKING_IMPOSED = 2.0
+LANE_CHANGE_DELAY = 1.0
+POLITENESS = 0.0
+TAU_HEADING = 0.2
+TAU_LATERAL = 0.6
+TAU_PURSUIT = 0.5 * TAU_HEADING
+KP_HEADING = 1 / TAU_HEADING
+KP_LATERAL = 1 / TAU_LATERAL
+MAX_STEERING_ANGLE = np.pi / 3
+VEHICLE_LENGTH = 5.0  # Vehicle.LENGTH: highway-env's wheelbase proxy for every vehicle
+MAX_SPEED = 40.0
+MIN_SPEED = -40.0
+NEIGHBOUR_MARGIN = 1.0
+
+
+def not_zero(x: np.ndarray, eps: float = 1e-2) -> np.ndarray:
+    """highway-env's ``utils.not_zero``, elementwise."""
+    return np.where(np.abs(x) > eps, x, np.where(x >= 0, eps, -eps))
+
+
+def initial_timer(position: np.ndarray) -> np.ndarray:
+    """highway-env's default lane-change timer phase: ``(sum(position) * pi) % delay``."""
+    return (np.sum(position, axis=-1) * np.pi) % LANE_CHANGE_DELAY
+
+
+@dataclass
+class Candidates:
+    """The actors that traffic reacts to, with their lane coordinates on every lane."""
+
+    rows: np.ndarray  # (M,) actor rows
+    position: np.ndarray  # (M, 2)
+    heading: np.ndarray  # (M,)
+    speed: np.ndarray  # (M,)
+    is_vehicle: np.ndarray  # (M,) moving vehicles (highway-env ``Vehicle``); others count as obstacles
+    lane: np.ndarray  # (M,) current lane (closest lane with heading)
+    target_speed: np.ndarray  # (M,)
+    s: np.ndarray  # (M, L)
+    r: np.ndarray  # (M, L)
+
+
+class ConnectedLanes:
+    """For each lane, itself plus its next and previous lanes with the longitudinal offset
+    that maps their coordinates into its own (highway-env's connected-lane neighbour search)."""
+
+    def __init__(self, lanes: LaneTable) -> None:
+        net = lanes.network
+        per_lane: list[list[tuple[int, float]]] = []
+        for i, (_from, _to, _id) in enumerate(lanes.index):
+            entries = [(i, 0.0)]
+            length = float(lanes.length[i])
+            for next_lanes in net.graph.get(_to, {}).values():
+                lane = next_lanes[_id] if _id < len(next_lanes) else next_lanes[0] if next_lanes else None
+                if lane is not None:
+                    entries.append((_lane_row(lanes, lane), length))
+            for to_dict in net.graph.values():
+                if _from in to_dict:
+                    prev = to_dict[_from]
+                    lane = prev[_id] if _id < len(prev) else prev[0] if prev else None
+                    if lane is not None:
+                        entries.append((_lane_row(lanes, lane), -float(lane.length)))
+            per_lane.append(entries)
+        width = max(len(e) for e in per_lane)
+        self.lane = np.full((lanes.n, width), -1, dtype=np.int64)
+        self.offset = np.zeros((lanes.n, width))
+        for i, entries in enumerate(per_lane):
+            for k, (lane_row, off) in enumerate(entries):
+                self.lane[i, k] = lane_row
+                self.offset[i, k] = off
+
+
+def _lane_row(lanes: LaneTable, lane: object) -> int:
+    for i, idx in enumerate(lanes.index):
+        if lanes.network.get_lane(idx) is lane:
+            return i
+    raise KeyError("lane not in table")
+
+
+def neighbours(
+    cand: Candidates, lanes: LaneTable, connected: ConnectedLanes, who: np.ndarray, lane: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """highway-env's ``Road.neighbour_vehicles`` for each query (candidate ``who[q]``, lane ``lane[q]``).
+
+    Returns candidate indices of the front and rear neighbour, -1 where there is none.
+    """
+    q = who.shape[0]
+    m = cand.rows.shape[0]
+    if q == 0 or m == 0:
+        return np.full(q, -1), np.full(q, -1)
+    coord = np.full((q, m), np.nan)
+    for k in range(connected.lane.shape[1]):
+        lk = connected.lane[lane, k]  # (Q,)
+        valid = lk >= 0
+        lk_safe = np.where(valid, lk, lane)
+        s_k = cand.s[:, lk_safe].T  # (Q, M)
+        r_k = cand.r[:, lk_safe].T
+        on = lanes.on_lane(s_k, r_k, lk_safe[:, None], margin=NEIGHBOUR_MARGIN) & valid[:, None]
+        take = np.isnan(coord) & on
+        coord = np.where(take, s_k + connected.offset[lane, k][:, None], coord)
+    coord[np.arange(q), who] = np.nan  # a vehicle is not its own neighbour
+    s_self = cand.s[who, lane][:, None]
+    with np.errstate(invalid="ignore"):
+        ahead = coord >= s_self
+        behind = coord < s_self
+    front_s = np.where(ahead, coord, np.inf)
+    rear_s = np.where(behind, coord, -np.inf)
+    front = np.argmin(front_s, axis=1)
+    rear = np.argmax(rear_s, axis=1)
+    front = np.where(np.isfinite(front_s[np.arange(q), front]), front, -1)
+    rear = np.where(np.isfinite(rear_s[np.arange(q), rear]), rear, -1)
+    return front, rear
+
+
+def idm_acceleration(
+    cand: Candidates, lanes: LaneTable, ego: np.ndarray, front: np.ndarray, delta: np.ndarray
+) -> np.ndarray:
+    """``IDMVehicle.acceleration(ego_vehicle, front_vehicle)`` with the caller's ``delta``.
+
+    ``ego`` or ``front`` may be -1 (no vehicle). A non-vehicle ``ego`` gets 0, as in highway-env.
+    """
+    ego_safe = np.maximum(ego, 0)
+    lane_e = cand.lane[ego_safe]
+    v = cand.speed[ego_safe]
+    target = np.clip(cand.target_speed[ego_safe], 0, lanes.speed_limit[lane_e])
+    acc = COMFORT_ACC_MAX * (1 - np.power(np.maximum(v, 0) / np.abs(not_zero(target)), delta))
+    has_front = front >= 0
+    front_safe = np.maximum(front, 0)
+    d = cand.s[front_safe, lane_e] - cand.s[ego_safe, lane_e]
+    gap = desired_gap(cand, ego_safe, front_safe)
+    acc = acc - np.where(has_front, COMFORT_ACC_MAX * np.power(gap / not_zero(d), 2), 0.0)
+    valid = (ego >= 0) & cand.is_vehicle[ego_safe]
+    return np.where(valid, acc, 0.0)
+
+
+def desired_gap(cand: Candidates, ego: np.ndarray, front: np.ndarray) -> np.ndarray:
+    """``IDMVehicle.desired_gap`` with velocities projected on the ego's heading."""
+    ab = -COMFORT_ACC_MAX * COMFORT_ACC_MIN
+    ce, se = np.cos(cand.heading[ego]), np.sin(cand.heading[ego])
+    cf, sf = np.cos(cand.heading[front]), np.sin(cand.heading[front])
+    ve, vf = cand.speed[ego], cand.speed[front]
+    dv = (ve * ce - vf * cf) * ce + (ve * se - vf * sf) * se
+    return DISTANCE_WANTED + ve * TIME_WANTED + ve * dv / (2 * np.sqrt(ab))
+
+
+@dataclass
+class TrafficDecision:
+    steering: np.ndarray
+    acceleration: np.ndarray
+    target_lane: np.ndarray
+    timer: np.ndarray
+
+
+def decide(
+    cand: Candidates,
+    lanes: LaneTable,
+    connected: ConnectedLanes,
+    idm: np.ndarray,
+    target_lane: np.ndarray,
+    timer: np.ndarray,
+    delta: np.ndarray,
+    lane_change: np.ndarray,
+) -> TrafficDecision:
+    """One ``IDMVehicle.act`` for every IDM vehicle at once.
+
+    ``idm`` are candidate indices of the IDM vehicles; the other arrays are per IDM vehicle.
+    ``target_lane`` must already have been advanced past lane ends (``follow_road``).
+    """
+    target_before = target_lane
+    target_lane = target_lane.copy()
+    timer = timer.copy()
+    lane = cand.lane[idm]
+    speed = cand.speed[idm]
+    n = idm.shape[0]
+
+    # --- MOBIL, for vehicles not already changing lane, at the decision tick.
+    settled = lane == target_lane
+    tick = settled & lane_change & (timer > LANE_CHANGE_DELAY)
+    timer = np.where(tick, 0.0, timer)
+    if np.any(tick):
+        for side in (lanes.side_left, lanes.side_right):  # left first; the last success wins
+            cand_lane = side[lane]
+            ask = tick & (cand_lane >= 0) & (np.abs(speed) >= 1)
+            if not np.any(ask):
+                continue
+            k = np.flatnonzero(ask)
+            cl = cand_lane[k]
+            s_c, r_c = cand.s[idm[k], cl], cand.r[idm[k], cl]
+            reachable = (
+                ~lanes.forbidden[cl]
+                & (np.abs(r_c) <= 2 * lanes.width[cl])
+                & (s_c >= 0)
+                & (s_c < lanes.length[cl] + 5.0)
+            )
+            ok = reachable & _mobil(cand, lanes, connected, idm[k], cl, delta[k])
+            target_lane[k[ok]] = cl[ok]
+
+    # --- abort an ongoing lane change if another vehicle is changing into the same lane.
+    # highway-env runs ``act`` vehicle by vehicle, so vehicle i sees this tick's decisions
+    # of the vehicles before it in the list and last tick's of those after it.
+    changing = np.flatnonzero(~settled & lane_change)
+    order = np.arange(n)
+    for i in changing:
+        if lanes.index[lane[i]][:2] != lanes.index[target_lane[i]][:2]:
+            continue
+        seen = np.where(order < i, target_lane, target_before)
+        others = (seen == target_lane[i]) & (lane != target_lane[i])
+        others[i] = False
+        for j in np.flatnonzero(others):
+            d = cand.s[idm[j], lane[i]] - cand.s[idm[i], lane[i]]
+            gap = desired_gap(cand, idm[i : i + 1], idm[j : j + 1])[0]
+            if 0 < d < gap:
+                target_lane[i] = lane[i]
+                break
+
+    # --- lateral: ControlledVehicle.steering_control on the target lane.
+    s_t = cand.s[idm, target_lane]
+    r_t = cand.r[idm, target_lane]
+    future_heading = lanes.heading_at(target_lane, s_t + speed * TAU_PURSUIT)
+    lateral_speed = -KP_LATERAL * r_t
+    heading_cmd = np.arcsin(np.clip(lateral_speed / not_zero(speed), -1, 1))
+    heading_ref = future_heading + np.clip(heading_cmd, -np.pi / 4, np.pi / 4)
+    heading_rate = KP_HEADING * wrap_to_pi(heading_ref - cand.heading[idm])
+    slip = np.arcsin(np.clip(VEHICLE_LENGTH / 2 / not_zero(speed) * heading_rate, -1, 1))
+    steering = np.clip(np.arctan(2 * np.tan(slip)), -MAX_STEERING_ANGLE, MAX_STEERING_ANGLE)
+
+    # --- longitudinal: IDM on the current lane, and on the target lane while changing.
+    front, _ = neighbours(cand, lanes, connected, idm, lane)
+    acc = idm_acceleration(cand, lanes, idm, front, delta)
+    moving = np.flatnonzero(lane != target_lane)
+    if moving.size:
+        front_t, _ = neighbours(cand, lanes, connected, idm[moving], target_lane[moving])
+        acc_t = idm_acceleration(cand, lanes, idm[moving], front_t, delta[moving])
+        acc[moving] = np.minimum(acc[moving], acc_t)
+    acc = np.clip(acc, -ACC_MAX, ACC_MAX)
+    assert steering.shape == (n,)
+    return TrafficDecision(steering, acc, target_lane, timer)
+
+
+def _mobil(
+    cand: Candidates,
+    lanes: LaneTable,
+    connected: ConnectedLanes,
+    who: np.ndarray,
+    new_lane: np.ndarray,
+    delta: np.ndarray,
+) -> np.ndarray:
+    """``IDMVehicle.mobil`` for vehicles without a lane-specific route."""
+    new_front, new_rear = neighbours(cand, lanes, connected, who, new_lane)
+    new_rear_pred_a = idm_acceleration(cand, lanes, new_rear, who, delta)
+    safe = new_rear_pred_a >= -LANE_CHANGE_MAX_BRAKING_IMPOSED
+    old_front, old_rear = neighbours(cand, lanes, connected, who, cand.lane[who])
+    self_pred_a = idm_acceleration(cand, lanes, who, new_front, delta)
+    self_a = idm_acceleration(cand, lanes, who, old_front, delta)
+    gain = self_pred_a - self_a
+    if POLITENESS:
+        new_rear_a = idm_acceleration(cand, lanes, new_rear, new_front, delta)
+        old_rear_a = idm_acceleration(cand, lanes, old_rear, who, delta)
+        old_rear_pred_a = idm_acceleration(cand, lanes, old_rear, old_front, delta)
+        gain = gain + POLITENESS * (new_rear_pred_a - new_rear_a + old_rear_pred_a - old_rear_a)
+    return safe & (gain >= LANE_CHANGE_MIN_ACC_GAIN)
+
+
+def integrate(
+    position: np.ndarray,
+    heading: np.ndarray,
+    speed: np.ndarray,
+    steering: np.ndarray,
+    acceleration: np.ndarray,
+    dt: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``Vehicle.step``: bicycle model with slip angle at the centre of gravity."""
+    acc = np.where(speed > MAX_SPEED, np.minimum(acceleration, MAX_SPEED - speed), acceleration)
+    acc = np.where(speed < MIN_SPEED, np.maximum(acc, MIN_SPEED - speed), acc)
+    beta = np.arctan(0.5 * np.tan(steering))
+    angle = heading + beta
+    velocity = speed[:, None] * np.stack([np.cos(angle), np.sin(angle)], -1)
+    new_position = position + velocity * dt
+    new_heading = heading + speed * np.sin(beta) / (VEHICLE_LENGTH / 2) * dt
+    new_speed = speed + acc * dt
+    return new_position, new_heading, new_speed

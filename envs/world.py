@@ -1,0 +1,308 @@
+"""The object-level driving world: highway-env's road network, our actors as arrays.
+
+One ``World.tick`` is one 20 Hz simulation step:
+
+1. traffic decides (vectorised IDM/MOBIL, ``traffic.decide``) on the state at the start of
+   the tick, as highway-env's ``Road.act`` does for every vehicle before any moves;
+2. the ego applies steer/throttle/brake through its own bicycle model; traffic integrates
+   highway-env's slip-angle model; wrecks brake to a stop;
+3. lanes are re-assigned (closest lane with heading, highway-env's rule) for actors that moved;
+4. contacts are found and resolved along the minimum-translation vector; hit actors become
+   wrecks and are removed ``despawn_s`` later; the ego keeps full control, always;
+5. the ego's route progress, off-route driving and infractions become events.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from highway_env.road.road import RoadNetwork
+
+from plantrl.envs.actors import Actors, Behaviour, Kind, ObjectClass
+from plantrl.envs.contact import find_contacts, remove_inward_speed
+from plantrl.envs.controllers import Control, EgoModelConfig, ego_step
+from plantrl.envs.events import EventConfig, EventTracker, StepEvents, route_timeout_s
+from plantrl.envs.lanes import LaneTable
+from plantrl.envs.route import Route
+from plantrl.envs.traffic import Candidates, ConnectedLanes, decide, integrate
+
+SIM_DT = 0.05  # s, 20 Hz
+FOLLOW_ROAD_MARGIN = 2.5  # highway-env switches lanes VEHICLE_LENGTH / 2 before the end
+LEAVE_MARGIN = 5.0  # traffic past the end of a dead-end lane by this much leaves the world
+OUT_OF_LANE_MARGIN = 0.5  # CARLA's ALLOWED_OUT_DISTANCE
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    despawn_s: float = 10.0
+    ego: EgoModelConfig = field(default_factory=EgoModelConfig)
+    events: EventConfig = field(default_factory=EventConfig)
+
+    def __post_init__(self) -> None:
+        if not np.isfinite(self.despawn_s) or self.despawn_s < 0:
+            raise ValueError(f"WorldConfig.despawn_s must be >= 0, got {self.despawn_s!r}")
+
+
+class World:
+    """Actors on a road network. The ego, if any, is the row whose behaviour is EGO."""
+
+    def __init__(
+        self,
+        network: RoadNetwork,
+        actors: Actors,
+        route: Route | None = None,
+        cfg: WorldConfig | None = None,
+    ) -> None:
+        self.cfg = cfg or WorldConfig()
+        self.network = network
+        self.lanes = LaneTable.from_network(network)
+        self.connected = ConnectedLanes(self.lanes)
+        self.actors = actors
+        self.route = route
+        self.t = 0.0
+        self.traffic_collisions = 0
+        egos = np.flatnonzero(actors.behaviour == Behaviour.EGO)
+        if egos.size > 1:
+            raise ValueError(f"a world has at most one ego, got {egos.size}")
+        self.ego: int | None = int(egos[0]) if egos.size else None
+        if self.ego is not None and route is None:
+            raise ValueError("a world with an ego needs a route")
+        n = len(actors)
+        self._s = np.zeros((n, self.lanes.n))
+        self._r = np.zeros((n, self.lanes.n))
+        rows = np.arange(n)
+        self._update_coordinates(rows, with_lanes=True)
+        self.tracker: EventTracker | None = None
+        self._route_hint = 0
+        if route is not None:
+            timeout = route_timeout_s(self.cfg.events, route.s, route.speed_limit)
+            self.tracker = EventTracker(self.cfg.events, route.length, timeout)
+            self._allowed_lanes = np.zeros(self.lanes.n, dtype=bool)
+            self._allowed_lanes[route.lanes] = True
+            self._bypass_lanes = self._adjacent_lanes(route.lanes)
+            if self.ego is not None:
+                self._route_hint, _, _ = route.project(actors.position[self.ego], 0, window=10**9)
+
+    # ------------------------------------------------------------------ geometry
+    def _update_coordinates(self, rows: np.ndarray, with_lanes: bool) -> None:
+        if rows.size == 0:
+            return
+        a = self.actors
+        s, r = self.lanes.local(a.position[rows])
+        self._s[rows], self._r[rows] = s, r
+        if with_lanes:
+            a.lane[rows] = self.lanes.closest(s, r, a.heading[rows])
+            fresh = rows[a.target_lane[rows] < 0]
+            a.target_lane[fresh] = a.lane[fresh]
+
+    def _adjacent_lanes(self, route_lanes: list[int]) -> np.ndarray:
+        """Lanes beside the route's lanes (either direction): allowed inside bypass zones."""
+        table = self.lanes
+        out = np.zeros(table.n, dtype=bool)
+        mids = table.position(np.arange(table.n), table.length / 2, np.zeros(table.n))
+        s, r = table.local(mids)
+        for lane in route_lanes:
+            near = (np.abs(r[:, lane]) <= 1.25 * table.width[lane]) & (s[:, lane] >= 0)
+            near &= s[:, lane] <= table.length[lane]
+            out |= near
+        out[route_lanes] = False
+        return out
+
+    # ------------------------------------------------------------------ stepping
+    def tick(self, control: Control | None, events: StepEvents | None = None) -> None:
+        """Advance one 20 Hz step. ``control`` drives the ego (ignored without one)."""
+        a = self.actors
+        dt = SIM_DT
+        alive = a.alive
+        behaviour = a.behaviour
+        idm_rows = np.flatnonzero(alive & (behaviour == Behaviour.IDM))
+        wreck_rows = np.flatnonzero(alive & (behaviour == Behaviour.WRECK))
+
+        if idm_rows.size:
+            self._follow_road(idm_rows)
+            idm_rows = np.flatnonzero(a.alive & (a.behaviour == Behaviour.IDM))
+        steering = np.zeros(0)
+        acceleration = np.zeros(0)
+        if idm_rows.size:
+            cand_rows = np.flatnonzero(a.alive & (a.cls != ObjectClass.LAYOUT))
+            slot = np.full(len(a), -1)
+            slot[cand_rows] = np.arange(cand_rows.size)
+            cand = Candidates(
+                rows=cand_rows,
+                position=a.position[cand_rows],
+                heading=a.heading[cand_rows],
+                speed=a.speed[cand_rows],
+                is_vehicle=np.isin(a.behaviour[cand_rows], (Behaviour.IDM, Behaviour.EGO)),
+                lane=a.lane[cand_rows],
+                target_speed=a.target_speed[cand_rows],
+                s=self._s[cand_rows],
+                r=self._r[cand_rows],
+            )
+            decision = decide(
+                cand,
+                self.lanes,
+                self.connected,
+                slot[idm_rows],
+                a.target_lane[idm_rows],
+                a.timer[idm_rows],
+                a.delta[idm_rows],
+                a.lane_change[idm_rows],
+            )
+            a.target_lane[idm_rows] = decision.target_lane
+            a.timer[idm_rows] = decision.timer
+            steering, acceleration = decision.steering, decision.acceleration
+
+        # integrate: traffic and wrecks with highway-env's model, the ego with its own
+        moved = np.concatenate([idm_rows, wreck_rows])
+        if moved.size:
+            steer = np.concatenate([steering, np.zeros(wreck_rows.size)])
+            acc = np.concatenate([acceleration, -a.speed[wreck_rows]])  # highway-env's crash brake
+            a.steering[moved], a.acceleration[moved] = steer, acc
+            pos, head, speed = integrate(a.position[moved], a.heading[moved], a.speed[moved], steer, acc, dt)
+            a.position[moved], a.heading[moved], a.speed[moved] = pos, head, speed
+            a.timer[idm_rows] += dt
+        ego_moved = 0.0
+        if self.ego is not None and control is not None:
+            e = self.ego
+            before = a.position[e].copy()
+            a.position[e], a.heading[e], a.speed[e] = ego_step(
+                self.cfg.ego, a.position[e], float(a.heading[e]), float(a.speed[e]), control, dt
+            )
+            a.steering[e] = control.steer
+            ego_moved = float(np.linalg.norm(a.position[e] - before))
+            moved = np.append(moved, e)
+
+        contacts = self._resolve_contacts(moved)
+        if moved.size:
+            self._update_coordinates(moved, with_lanes=True)
+        self.t += dt
+        self._despawn()
+        if self.ego is not None and events is not None:
+            self._ego_events(events, ego_moved, contacts)
+
+    def _follow_road(self, rows: np.ndarray) -> None:
+        """highway-env's ``follow_road``: switch the target lane near its end (rare, so Python)."""
+        a = self.actors
+        t = a.target_lane[rows]
+        s_t = self._s[rows, t]
+        near_end = s_t > self.lanes.length[t] - FOLLOW_ROAD_MARGIN
+        for row in rows[near_end]:
+            current = self.lanes.index[a.target_lane[row]]
+            nxt = self.network.next_lane(current, route=None, position=a.position[row])
+            if nxt == current:
+                if self._s[row, a.target_lane[row]] > self.lanes.length[a.target_lane[row]] + LEAVE_MARGIN:
+                    a.alive[row] = False  # drove off the end of the map
+                continue
+            a.target_lane[row] = self.lanes.position_of[nxt]
+
+    def _resolve_contacts(self, moved: np.ndarray) -> list[tuple[int, float, np.ndarray]]:
+        """Find and resolve contacts of moving actors. Returns the ego's (other row, impact
+        speed, contact position) for this tick."""
+        a = self.actors
+        if moved.size == 0:
+            return []
+        alive_rows = np.flatnonzero(a.alive)
+        mi, ai = np.meshgrid(moved, alive_rows, indexing="ij")
+        mi, ai = mi.ravel(), ai.ravel()
+        moving_flag = np.zeros(len(a), dtype=bool)
+        moving_flag[moved] = True
+        keep = (mi != ai) & (~moving_flag[ai] | (mi < ai))
+        pairs = (mi[keep], ai[keep])
+        ego_hits: list[tuple[int, float, np.ndarray]] = []
+        for _ in range(3):  # a few passes so the ego ends up free of every body it touches
+            found = find_contacts(a.position, a.heading, a.length, a.width, pairs=pairs)
+            if len(found) == 0:
+                break
+            for i, j, normal, depth in zip(found.a, found.b, found.normal, found.depth, strict=True):
+                self._resolve_pair(int(i), int(j), normal, float(depth), ego_hits)
+            pairs = (found.a, found.b)
+        return ego_hits
+
+    def _movable(self, row: int) -> bool:
+        return bool(self.actors.behaviour[row] != Behaviour.STILL)
+
+    def _resolve_pair(
+        self, i: int, j: int, normal: np.ndarray, depth: float, ego_hits: list[tuple[int, float, np.ndarray]]
+    ) -> None:
+        a = self.actors
+        mi, mj = self._movable(i), self._movable(j)
+        if not (mi or mj):
+            return
+        share_i = 0.5 if (mi and mj) else (1.0 if mi else 0.0)
+        a.position[i] += normal * depth * share_i
+        a.position[j] -= normal * depth * (1.0 - share_i)
+        if self.ego in (i, j):
+            other = j if i == self.ego else i
+            out_normal = normal if i == self.ego else -normal
+            e = self.ego
+            assert e is not None
+            v_e = a.speed[e] * np.array([np.cos(a.heading[e]), np.sin(a.heading[e])])
+            v_o = a.speed[other] * np.array([np.cos(a.heading[other]), np.sin(a.heading[other])])
+            ego_hits.append((other, float(np.linalg.norm(v_e - v_o)), a.position[e].copy()))
+            a.speed[e] = remove_inward_speed(float(a.speed[e]), float(a.heading[e]), out_normal)
+            self._wreck(other)
+        else:
+            if Behaviour.IDM in (a.behaviour[i], a.behaviour[j]):
+                self.traffic_collisions += 1
+            self._wreck(i)
+            self._wreck(j)
+
+    def _wreck(self, row: int) -> None:
+        """A hit actor stops (speed decays as highway-env's crashed vehicles do) and is removed
+        ``despawn_s`` later. Layout (fences) and the ego never become wrecks."""
+        a = self.actors
+        if row == self.ego or a.cls[row] == ObjectClass.LAYOUT or a.behaviour[row] == Behaviour.WRECK:
+            return
+        a.behaviour[row] = Behaviour.WRECK
+        a.wreck_since[row] = self.t
+
+    def _despawn(self) -> None:
+        a = self.actors
+        gone = a.alive & (a.behaviour == Behaviour.WRECK) & (self.t - a.wreck_since >= self.cfg.despawn_s)
+        a.alive[gone] = False
+
+    # ------------------------------------------------------------------ ego events
+    def ego_lane_status(self) -> tuple[bool, float]:
+        """(on route lanes, distance to the route centreline) of the ego now."""
+        assert self.ego is not None and self.route is not None
+        e = self.ego
+        s, r = self._s[e], self._r[e]
+        table = self.lanes
+        in_reach = (s >= -FOLLOW_ROAD_MARGIN) & (s <= table.length + FOLLOW_ROAD_MARGIN)
+        inside = in_reach & (np.abs(r) <= table.width / 2 + OUT_OF_LANE_MARGIN)
+        _, route_s, dist = self.route.project(self.actors.position[e], self._route_hint)
+        allowed = self._allowed_lanes
+        if self.route.in_bypass(route_s):
+            allowed = allowed | self._bypass_lanes
+        # the lane the ego is in is the one whose centre is nearest among those it is inside
+        if not np.any(inside):
+            return False, dist
+        lane = int(np.flatnonzero(inside)[np.argmin(np.abs(r[inside]))])
+        return bool(allowed[lane]), dist
+
+    def _ego_events(self, events: StepEvents, moved_m: float, hits: list[tuple[int, float, np.ndarray]]) -> None:
+        assert self.ego is not None and self.route is not None and self.tracker is not None
+        a = self.actors
+        e = self.ego
+        idx, route_s, dist = self.route.project(a.position[e], self._route_hint)
+        self._route_hint = idx
+        on_route, _ = self.ego_lane_status()
+        contacts = [
+            (
+                int(a.id[row]),
+                ObjectClass(int(a.cls[row])).name.lower(),
+                Kind(int(a.kind[row])).name.lower(),
+                impact,
+                pos,
+            )
+            for row, impact, pos in hits
+        ]
+        self.tracker.tick(events, self.t, SIM_DT, float(a.speed[e]), moved_m, route_s, dist, on_route, contacts)
+
+    @property
+    def route_s(self) -> float:
+        """Arc length of the ego's current projection on its route."""
+        assert self.ego is not None and self.route is not None
+        _, s, _ = self.route.project(self.actors.position[self.ego], self._route_hint)
+        return s
