@@ -27,10 +27,33 @@ class Contacts:
         return int(self.a.shape[0])
 
 
-def _axes(heading: np.ndarray) -> np.ndarray:
-    """(K, 2, 2): each box's forward and left unit axes."""
-    c, s = np.cos(heading), np.sin(heading)
-    return np.stack([np.stack([c, s], -1), np.stack([-s, c], -1)], axis=1)
+def candidate_pairs(position: np.ndarray, reach: np.ndarray, rows: np.ndarray, moving: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs of ``rows`` whose circumscribed circles may touch, at least one of them moving.
+
+    Sweep and prune along the axis of larger spread: sort by that coordinate and pair each
+    row with the following rows within twice the largest reach. Near-linear on roads.
+    """
+    if rows.size < 2:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty
+    p = position[rows]
+    axis = 0 if np.ptp(p[:, 0]) >= np.ptp(p[:, 1]) else 1
+    order = np.argsort(p[:, axis], kind="stable")
+    key = p[order, axis]
+    sorted_rows = rows[order]
+    window = 2.0 * float(reach[rows].max())
+    hi = np.searchsorted(key, key + window, side="right")
+    count = hi - np.arange(rows.size) - 1
+    total = int(count.sum())
+    if total == 0:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty
+    first = np.repeat(np.arange(rows.size), count)
+    # offsets 1..count[i] for each i, flattened
+    step = np.arange(total) - np.repeat(np.cumsum(count) - count, count) + 1
+    i, j = sorted_rows[first], sorted_rows[first + step]
+    keep = moving[i] | moving[j]
+    return i[keep], j[keep]
 
 
 def find_contacts(
@@ -38,58 +61,69 @@ def find_contacts(
     heading: np.ndarray,
     length: np.ndarray,
     width: np.ndarray,
-    pair_mask: np.ndarray | None = None,
-    pairs: tuple[np.ndarray, np.ndarray] | None = None,
+    pairs: tuple[np.ndarray, np.ndarray],
 ) -> Contacts:
-    """Overlapping box pairs among (N,) boxes.
+    """Overlapping boxes among the candidate pairs ``(i[k], j[k])``.
 
-    Candidate pairs are either given (``pairs``) or all i < j allowed by ``pair_mask`` (N, N).
+    Broad phase: circumscribed circles. Narrow phase: the separating-axis test on the four
+    box axes, written with the heading difference; the axes of the first box go first,
+    since they reject most side-by-side cars.
     """
-    if pairs is None:
-        n = position.shape[0]
-        ii, jj = np.triu_indices(n, k=1)
-        if pair_mask is not None:
-            keep = pair_mask[ii, jj]
-            ii, jj = ii[keep], jj[keep]
-    else:
-        ii, jj = pairs
+    empty = np.zeros(0, dtype=np.int64)
+    none = Contacts(empty, empty, np.zeros((0, 2)), np.zeros(0))
+    ii, jj = pairs
     if ii.size == 0:
-        return Contacts(ii, jj, np.zeros((0, 2)), np.zeros(0))
-    # broad phase: circumscribed circles
+        return none
     half_diag = 0.5 * np.hypot(length, width)
     d = position[ii] - position[jj]
-    close = (d[:, 0] ** 2 + d[:, 1] ** 2) <= (half_diag[ii] + half_diag[jj]) ** 2
+    reach = half_diag[ii] + half_diag[jj]
+    close = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] <= reach * reach
+    if not close.any():
+        return none
     ii, jj, d = ii[close], jj[close], d[close]
-    if ii.size == 0:
-        return Contacts(ii, jj, np.zeros((0, 2)), np.zeros(0))
-    # separating axes: 2 of each box
-    axes = np.concatenate([_axes(heading[ii]), _axes(heading[jj])], axis=1)  # (K, 4, 2)
-    half = np.stack([length / 2, width / 2], -1)
-
-    def radius(rows: np.ndarray) -> np.ndarray:
-        own = _axes(heading[rows])  # (K, 2, 2)
-        proj = np.abs(np.einsum("kad,kbd->kab", axes, own))  # (K, 4 axes, 2 own axes)
-        return np.einsum("kab,kb->ka", proj, half[rows])
-
-    centre_gap = np.abs(np.einsum("kad,kd->ka", axes, d))
-    overlap = radius(ii) + radius(jj) - centre_gap  # (K, 4)
-    hit = np.all(overlap > 0, axis=1)
-    ii, jj, d, axes, overlap = ii[hit], jj[hit], d[hit], axes[hit], overlap[hit]
+    hi, hj = heading[ii], heading[jj]
+    ci, si = np.cos(hi), np.sin(hi)
+    cd, sd = np.abs(np.cos(hi - hj)), np.abs(np.sin(hi - hj))
+    li, wi, lj, wj = length[ii] / 2, width[ii] / 2, length[jj] / 2, width[jj] / 2
+    dx, dy = d[:, 0], d[:, 1]
+    # overlap of the projections on the axes forward_i, left_i, then forward_j, left_j
+    o1 = li + lj * cd + wj * sd - np.abs(dx * ci + dy * si)
+    o2 = wi + lj * sd + wj * cd - np.abs(dy * ci - dx * si)
+    hit = (o1 > 0) & (o2 > 0)
+    if not hit.any():
+        return none
+    ii, jj, o1, o2, ci, si, cd, sd, dx, dy = (
+        x[hit] for x in (ii, jj, o1, o2, ci, si, cd, sd, dx, dy)
+    )
+    li, wi, lj, wj = length[ii] / 2, width[ii] / 2, length[jj] / 2, width[jj] / 2
+    cj, sj = np.cos(heading[jj]), np.sin(heading[jj])
+    o3 = lj + li * cd + wi * sd - np.abs(dx * cj + dy * sj)
+    o4 = wj + li * sd + wi * cd - np.abs(dy * cj - dx * sj)
+    hit = (o3 > 0) & (o4 > 0)
+    if not hit.any():
+        return none
+    ii, jj = ii[hit], jj[hit]
+    overlap = np.stack([o1[hit], o2[hit], o3[hit], o4[hit]], 1)
+    ci, si, cj, sj, dx, dy = ci[hit], si[hit], cj[hit], sj[hit], dx[hit], dy[hit]
+    axes = np.stack([np.stack([ci, si], -1), np.stack([-si, ci], -1), np.stack([cj, sj], -1),
+                     np.stack([-sj, cj], -1)], axis=1)  # (K, 4, 2)
     best = np.argmin(overlap, axis=1)
     k = np.arange(ii.shape[0])
     normal = axes[k, best]
-    sign = np.sign(np.einsum("kd,kd->k", normal, d))
+    sign = np.sign(normal[:, 0] * dx + normal[:, 1] * dy)
     sign[sign == 0] = 1.0
     return Contacts(ii, jj, normal * sign[:, None], overlap[k, best])
 
 
-def remove_inward_speed(speed: float, heading: float, normal_out: np.ndarray) -> float:
+def remove_inward_speed(speed: float, motion_angle: float, normal_out: np.ndarray) -> float:
     """The ego's speed after losing its velocity component into the body it hit.
 
-    ``normal_out`` points away from the other body. A kinematic bicycle moves along its
-    heading, so the speed left is the projection of the tangential velocity on the heading.
+    ``normal_out`` points away from the other body. A kinematic bicycle moves along
+    ``motion_angle`` (heading plus slip angle), so the speed left is the projection of the
+    tangential velocity on that direction: nose-first into a wall with the wheel straight
+    leaves nothing, with the wheel turned the car can still creep round.
     """
-    direction = np.array([np.cos(heading), np.sin(heading)])
+    direction = np.array([np.cos(motion_angle), np.sin(motion_angle)])
     into = -float(direction @ normal_out)
     if into <= 0 or speed <= 0:
         return speed

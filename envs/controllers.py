@@ -21,6 +21,7 @@ a kinematic bicycle at the centre of gravity with these stated maps:
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass, field
 
@@ -67,7 +68,7 @@ def hold_throttle(speed: float) -> float:
     """PDM-Lite regression output at zero speed error: the throttle that holds ``speed``."""
     v = speed * 3.6 / 100
     a0, a1 = LON_PARAMS[0], LON_PARAMS[1]
-    return float(np.clip(a0 * v + a1 * v * v, 0.0, 1.0))
+    return min(max(a0 * v + a1 * v * v, 0.0), 1.0)
 
 
 @dataclass
@@ -155,13 +156,16 @@ def ego_step(
     dt: float,
 ) -> tuple[np.ndarray, float, float]:
     """Advance the ego one tick: kinematic bicycle, slip angle at the centre of gravity."""
-    wheel = float(np.clip(control.steer, -1, 1)) * cfg.max_wheel_angle
+    wheel = min(max(control.steer, -1.0), 1.0) * cfg.max_wheel_angle
     if control.brake > 0:
-        acc = -float(np.clip(control.brake, 0, 1)) * cfg.brake_decel
+        acc = -min(control.brake, 1.0) * cfg.brake_decel
     else:
-        acc = cfg.throttle_gain * (float(np.clip(control.throttle, 0, 1)) - hold_throttle(speed))
-    beta = np.arctan(0.5 * np.tan(wheel))
-    new_position = position + speed * dt * np.array([np.cos(heading + beta), np.sin(heading + beta)])
-    new_heading = heading + speed * np.sin(beta) / (cfg.wheelbase / 2) * dt
-    new_speed = float(np.clip(speed + acc * dt, 0.0, cfg.max_speed))
-    return new_position, float(new_heading), new_speed
+        acc = cfg.throttle_gain * (min(max(control.throttle, 0.0), 1.0) - hold_throttle(speed))
+    beta = math.atan(0.5 * math.tan(wheel))
+    step = speed * dt
+    new_position = np.array(
+        [position[0] + step * math.cos(heading + beta), position[1] + step * math.sin(heading + beta)]
+    )
+    new_heading = heading + speed * math.sin(beta) / (cfg.wheelbase / 2) * dt
+    new_speed = min(max(speed + acc * dt, 0.0), cfg.max_speed)
+    return new_position, new_heading, new_speed

@@ -13,9 +13,9 @@ Sources (carla-simulator/scenario_runner and carla-simulator/leaderboard, branch
 - outside route lanes (``OutsideRouteLanesTest``): distance driven outside the route's lanes
   (opposite lane, off the road) as a percentage of the distance driven; factor 1 - pct/100.
   Inside a scenario's bypass zone the lanes beside the route count as route.
-- collisions (``CollisionTest``): the same actor counts again only after the two have been
-  apart for 5 s (``MAX_ID_TIME = 5``) or the ego has driven 3 m since the last counted
-  contact. CARLA drops collisions while the ego stands (speed < 0.1 m/s); we log them with
+- collisions (``CollisionTest``): a continuing contact is one collision; the same actor
+  counts again only once 5 s (``MAX_ID_TIME = 5``) have passed since the two last touched,
+  or the ego has driven 3 m since then. CARLA drops collisions while the ego stands (speed < 0.1 m/s); we log them with
   ``ego_standing=True`` so that the paper's filtering stays visible.
 
 Our own: ``post_crash`` distance, from a counted collision (ego moving) to the first moment
@@ -99,7 +99,7 @@ class StepEvents:
 @dataclass
 class _ContactMemory:
     last_t: float  # last tick in contact
-    odometer_at_count: float  # ego odometer at the last counted collision
+    odometer: float  # ego odometer at the last tick in contact
 
 
 class EventTracker:
@@ -128,9 +128,10 @@ class EventTracker:
         progress_s: float,
         distance_to_route: float,
         on_route: bool,
-        contacts: list[tuple[int, str, str, float, np.ndarray]],
+        contacts: list[tuple[int, str, str, float, float, np.ndarray]],
     ) -> None:
-        """Update with one tick. ``contacts``: (other id, class, kind, impact speed, position)."""
+        """Update with one tick. ``contacts``: (other id, class, kind, impact speed, ego speed
+        at the contact, position)."""
         cfg = self.cfg
         self.odometer += moved_m
         out.driven_m += moved_m
@@ -140,17 +141,20 @@ class EventTracker:
             out.off_route_m += moved_m
         if distance_to_route >= cfg.route_deviation_soft_m:
             self.far_total += moved_m
-        for other_id, other_class, other_kind, impact, pos in contacts:
+        driving_after_crash = bool(self.pending_crash)  # since an earlier tick's collision
+        for other_id, other_class, other_kind, impact, speed_at_contact, pos in contacts:
             mem = self.memory.get(other_id)
+            # a continuing contact (a scrape) is one collision; after the two separated, it
+            # counts again once 5 s have passed or the ego has driven 3 m since they touched
             counts = (
                 mem is None
                 or t - mem.last_t >= cfg.collision_repeat_s
-                or self.odometer - mem.odometer_at_count >= cfg.collision_repeat_m
+                or self.odometer - mem.odometer >= cfg.collision_repeat_m
             )
             if counts:
-                standing = ego_speed < STANDING_SPEED
+                standing = speed_at_contact < STANDING_SPEED
                 out.collisions.append(
-                    Collision(t, other_id, other_class, other_kind, float(impact), float(ego_speed),
+                    Collision(t, other_id, other_class, other_kind, float(impact), float(speed_at_contact),
                               standing, float(pos[0]), float(pos[1]))
                 )
                 self.collision_count += 1
@@ -159,13 +163,13 @@ class EventTracker:
                     self.pending_crash.append((t, self.odometer))
             else:
                 assert mem is not None
-                mem.last_t = t
+                mem.last_t, mem.odometer = t, self.odometer
         if self.pending_crash:
             if ego_speed < STANDING_SPEED:
                 for crash_t, odo in self.pending_crash:
                     out.post_crash_stops.append(PostCrashStop(crash_t, self.odometer - odo))
                 self.pending_crash.clear()
-            else:
+            elif driving_after_crash:
                 out.post_crash_driving_m += moved_m
         self.standing_time = self.standing_time + dt if ego_speed < STANDING_SPEED else 0.0
         out.t = t

@@ -61,6 +61,7 @@ class LaneTable:
     side_right: np.ndarray  # (L,) lane id + 1 on the same road, or -1
     successors: list[list[int]]  # per lane, the lanes that start where it ends
     position_of: dict[LaneIndex, int]
+    _has_circular: bool = False
 
     @classmethod
     def from_network(cls, network: RoadNetwork) -> LaneTable:
@@ -97,6 +98,7 @@ class LaneTable:
             successors=[[] for _ in range(n)],
             position_of={idx: i for i, idx in enumerate(index)},
         )
+        table._has_circular = False
         for i, lane in enumerate(lanes):
             if isinstance(lane, StraightLane) and type(lane) is StraightLane:
                 table.kind[i] = STRAIGHT
@@ -121,6 +123,7 @@ class LaneTable:
             table.forbidden[i] = lane.forbidden
             lines = lane.line_types or [LineType.STRIPED, LineType.STRIPED]
             table.left_line[i], table.right_line[i] = int(lines[0]), int(lines[1])
+        table._has_circular = bool(np.any(table.kind == CIRCULAR))
         for i, (_from, _to, _id) in enumerate(index):
             n_road = len(network.graph[_from][_to])
             if _id > 0:
@@ -131,6 +134,10 @@ class LaneTable:
                 for k in range(len(next_lanes)):
                     table.successors[i].append(table.position_of[(_to, _next, k)])
         return table
+
+    @property
+    def has_circular(self) -> bool:
+        return bool(self._has_circular)
 
     @property
     def n(self) -> int:
@@ -161,7 +168,7 @@ class LaneTable:
         d = p - start
         s = d[..., 0] * direc[..., 0] + d[..., 1] * direc[..., 1]
         r = d[..., 0] * lat[..., 0] + d[..., 1] * lat[..., 1]
-        if np.any(self.kind == CIRCULAR):
+        if self._has_circular:
             dc = p - center
             phi = np.arctan2(dc[..., 1], dc[..., 0])
             phi = phase0 + wrap_to_pi(phi - phase0)
@@ -173,6 +180,8 @@ class LaneTable:
 
     def heading_at(self, lanes: np.ndarray, s: np.ndarray) -> np.ndarray:
         """Lane heading at longitudinal coordinate ``s`` of each given lane."""
+        if not self._has_circular:
+            return self.heading0[lanes]  # broadcasts against ``s`` wherever it is used
         phi = self.turn[lanes] * s / self.radius[lanes] + self.start_phase[lanes]
         circ = phi + np.pi / 2 * self.turn[lanes]
         return np.where(self.kind[lanes] == CIRCULAR, circ, self.heading0[lanes])

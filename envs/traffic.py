@@ -47,9 +47,18 @@ MIN_SPEED = -40.0
 NEIGHBOUR_MARGIN = 1.0
 
 
+def clip(x: np.ndarray, lo: float | np.ndarray, hi: float | np.ndarray) -> np.ndarray:
+    """``np.clip`` without its dispatch overhead (it dominates on arrays of 50)."""
+    return np.minimum(np.maximum(x, lo), hi)
+
+
 def not_zero(x: np.ndarray, eps: float = 1e-2) -> np.ndarray:
     """highway-env's ``utils.not_zero``, elementwise."""
-    return np.where(np.abs(x) > eps, x, np.where(x >= 0, eps, -eps))
+    out = np.array(x, dtype=float, copy=True)
+    small = np.abs(out) <= eps
+    if small.any():
+        out[small] = np.where(out[small] >= 0, eps, -eps)
+    return out
 
 
 def initial_timer(position: np.ndarray) -> np.ndarray:
@@ -70,6 +79,18 @@ class Candidates:
     target_speed: np.ndarray  # (M,)
     s: np.ndarray  # (M, L)
     r: np.ndarray  # (M, L)
+
+    speed_limit: np.ndarray  # (M,) limit of each candidate's current lane
+
+    def __post_init__(self) -> None:
+        # per-candidate pieces of IDM that do not depend on the calling vehicle
+        target = clip(self.target_speed, 0, self.speed_limit)
+        self.speed_ratio = np.maximum(self.speed, 0) / np.abs(not_zero(target))
+        self.s_own = self.s[np.arange(self.s.shape[0]), self.lane]
+        self.vx = self.speed * np.cos(self.heading)  # velocity, highway-env's ``speed * direction``
+        self.vy = self.speed * np.sin(self.heading)
+        self.cos = np.cos(self.heading)
+        self.sin = np.sin(self.heading)
 
 
 class ConnectedLanes:
@@ -109,38 +130,44 @@ def _lane_row(lanes: LaneTable, lane: object) -> int:
     raise KeyError("lane not in table")
 
 
+def lane_coordinates(cand: Candidates, lanes: LaneTable, connected: ConnectedLanes) -> np.ndarray:
+    """(M, L): each candidate's longitudinal coordinate in each lane's frame, NaN where it is
+    on neither that lane nor one connected to it (``on_lane(margin=1)``; the first matching
+    connected lane wins, in highway-env's order). Computed once per tick."""
+    m, n_lanes = cand.s.shape
+    coord = np.full((m, n_lanes), np.nan)
+    for k in range(connected.lane.shape[1]):
+        lk = connected.lane[:, k]  # (L,)
+        valid = lk >= 0
+        lk_safe = np.where(valid, lk, np.arange(n_lanes))
+        s_k = cand.s[:, lk_safe]
+        on = lanes.on_lane(s_k, cand.r[:, lk_safe], lk_safe, margin=NEIGHBOUR_MARGIN) & valid
+        coord = np.where(np.isnan(coord) & on, s_k + connected.offset[:, k], coord)
+    return coord
+
+
 def neighbours(
-    cand: Candidates, lanes: LaneTable, connected: ConnectedLanes, who: np.ndarray, lane: np.ndarray
+    cand: Candidates, coord: np.ndarray, who: np.ndarray, lane: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """highway-env's ``Road.neighbour_vehicles`` for each query (candidate ``who[q]``, lane ``lane[q]``).
 
-    Returns candidate indices of the front and rear neighbour, -1 where there is none.
+    ``coord`` is ``lane_coordinates``. Returns candidate indices of the front and rear
+    neighbour, -1 where there is none.
     """
     q = who.shape[0]
-    m = cand.rows.shape[0]
-    if q == 0 or m == 0:
+    if q == 0 or coord.shape[0] == 0:
         return np.full(q, -1), np.full(q, -1)
-    coord = np.full((q, m), np.nan)
-    for k in range(connected.lane.shape[1]):
-        lk = connected.lane[lane, k]  # (Q,)
-        valid = lk >= 0
-        lk_safe = np.where(valid, lk, lane)
-        s_k = cand.s[:, lk_safe].T  # (Q, M)
-        r_k = cand.r[:, lk_safe].T
-        on = lanes.on_lane(s_k, r_k, lk_safe[:, None], margin=NEIGHBOUR_MARGIN) & valid[:, None]
-        take = np.isnan(coord) & on
-        coord = np.where(take, s_k + connected.offset[lane, k][:, None], coord)
-    coord[np.arange(q), who] = np.nan  # a vehicle is not its own neighbour
+    c = coord[:, lane].T  # (Q, M) copy
+    rows = np.arange(q)
+    c[rows, who] = np.nan  # a vehicle is not its own neighbour
     s_self = cand.s[who, lane][:, None]
     with np.errstate(invalid="ignore"):
-        ahead = coord >= s_self
-        behind = coord < s_self
-    front_s = np.where(ahead, coord, np.inf)
-    rear_s = np.where(behind, coord, -np.inf)
+        front_s = np.where(c >= s_self, c, np.inf)
+        rear_s = np.where(c < s_self, c, -np.inf)
     front = np.argmin(front_s, axis=1)
     rear = np.argmax(rear_s, axis=1)
-    front = np.where(np.isfinite(front_s[np.arange(q), front]), front, -1)
-    rear = np.where(np.isfinite(rear_s[np.arange(q), rear]), rear, -1)
+    front[front_s[rows, front] == np.inf] = -1
+    rear[rear_s[rows, rear] == -np.inf] = -1
     return front, rear
 
 
@@ -152,15 +179,13 @@ def idm_acceleration(
     ``ego`` or ``front`` may be -1 (no vehicle). A non-vehicle ``ego`` gets 0, as in highway-env.
     """
     ego_safe = np.maximum(ego, 0)
-    lane_e = cand.lane[ego_safe]
-    v = cand.speed[ego_safe]
-    target = np.clip(cand.target_speed[ego_safe], 0, lanes.speed_limit[lane_e])
-    acc = COMFORT_ACC_MAX * (1 - np.power(np.maximum(v, 0) / np.abs(not_zero(target)), delta))
+    acc = COMFORT_ACC_MAX * (1 - np.power(cand.speed_ratio[ego_safe], delta))
     has_front = front >= 0
     front_safe = np.maximum(front, 0)
-    d = cand.s[front_safe, lane_e] - cand.s[ego_safe, lane_e]
+    d = cand.s[front_safe, cand.lane[ego_safe]] - cand.s_own[ego_safe]
     gap = desired_gap(cand, ego_safe, front_safe)
-    acc = acc - np.where(has_front, COMFORT_ACC_MAX * np.power(gap / not_zero(d), 2), 0.0)
+    ratio = gap / not_zero(d)
+    acc = acc - np.where(has_front, COMFORT_ACC_MAX * ratio * ratio, 0.0)
     valid = (ego >= 0) & cand.is_vehicle[ego_safe]
     return np.where(valid, acc, 0.0)
 
@@ -168,10 +193,9 @@ def idm_acceleration(
 def desired_gap(cand: Candidates, ego: np.ndarray, front: np.ndarray) -> np.ndarray:
     """``IDMVehicle.desired_gap`` with velocities projected on the ego's heading."""
     ab = -COMFORT_ACC_MAX * COMFORT_ACC_MIN
-    ce, se = np.cos(cand.heading[ego]), np.sin(cand.heading[ego])
-    cf, sf = np.cos(cand.heading[front]), np.sin(cand.heading[front])
-    ve, vf = cand.speed[ego], cand.speed[front]
-    dv = (ve * ce - vf * cf) * ce + (ve * se - vf * sf) * se
+    ce, se = cand.cos[ego], cand.sin[ego]
+    ve = cand.speed[ego]
+    dv = (cand.vx[ego] - cand.vx[front]) * ce + (cand.vy[ego] - cand.vy[front]) * se
     return DISTANCE_WANTED + ve * TIME_WANTED + ve * dv / (2 * np.sqrt(ab))
 
 
@@ -204,19 +228,26 @@ def decide(
     lane = cand.lane[idm]
     speed = cand.speed[idm]
     n = idm.shape[0]
+    coord = lane_coordinates(cand, lanes, connected)
+
+    # IDM on the current lane; MOBIL reuses it as the vehicle's "acceleration if it stays".
+    front, rear = neighbours(cand, coord, idm, lane)
+    acc_here = idm_acceleration(cand, lanes, idm, front, delta)
 
     # --- MOBIL, for vehicles not already changing lane, at the decision tick.
     settled = lane == target_lane
     tick = settled & lane_change & (timer > LANE_CHANGE_DELAY)
     timer = np.where(tick, 0.0, timer)
     if np.any(tick):
+        asks, cand_lanes = [], []
         for side in (lanes.side_left, lanes.side_right):  # left first; the last success wins
-            cand_lane = side[lane]
-            ask = tick & (cand_lane >= 0) & (np.abs(speed) >= 1)
-            if not np.any(ask):
-                continue
-            k = np.flatnonzero(ask)
-            cl = cand_lane[k]
+            side_lane = side[lane]
+            k = np.flatnonzero(tick & (side_lane >= 0) & (np.abs(speed) >= 1))
+            asks.append(k)
+            cand_lanes.append(side_lane[k])
+        k = np.concatenate(asks)
+        if k.size:
+            cl = np.concatenate(cand_lanes)
             s_c, r_c = cand.s[idm[k], cl], cand.r[idm[k], cl]
             reachable = (
                 ~lanes.forbidden[cl]
@@ -224,8 +255,8 @@ def decide(
                 & (s_c >= 0)
                 & (s_c < lanes.length[cl] + 5.0)
             )
-            ok = reachable & _mobil(cand, lanes, connected, idm[k], cl, delta[k])
-            target_lane[k[ok]] = cl[ok]
+            ok = reachable & _mobil(cand, lanes, coord, idm[k], cl, delta[k], front[k], rear[k], acc_here[k])
+            target_lane[k[ok]] = cl[ok]  # later (right-side) entries overwrite earlier ones
 
     # --- abort an ongoing lane change if another vehicle is changing into the same lane.
     # highway-env runs ``act`` vehicle by vehicle, so vehicle i sees this tick's decisions
@@ -250,40 +281,49 @@ def decide(
     r_t = cand.r[idm, target_lane]
     future_heading = lanes.heading_at(target_lane, s_t + speed * TAU_PURSUIT)
     lateral_speed = -KP_LATERAL * r_t
-    heading_cmd = np.arcsin(np.clip(lateral_speed / not_zero(speed), -1, 1))
-    heading_ref = future_heading + np.clip(heading_cmd, -np.pi / 4, np.pi / 4)
+    heading_cmd = np.arcsin(clip(lateral_speed / not_zero(speed), -1, 1))
+    heading_ref = future_heading + clip(heading_cmd, -np.pi / 4, np.pi / 4)
     heading_rate = KP_HEADING * wrap_to_pi(heading_ref - cand.heading[idm])
-    slip = np.arcsin(np.clip(VEHICLE_LENGTH / 2 / not_zero(speed) * heading_rate, -1, 1))
-    steering = np.clip(np.arctan(2 * np.tan(slip)), -MAX_STEERING_ANGLE, MAX_STEERING_ANGLE)
+    slip = np.arcsin(clip(VEHICLE_LENGTH / 2 / not_zero(speed) * heading_rate, -1, 1))
+    steering = clip(np.arctan(2 * np.tan(slip)), -MAX_STEERING_ANGLE, MAX_STEERING_ANGLE)
 
     # --- longitudinal: IDM on the current lane, and on the target lane while changing.
-    front, _ = neighbours(cand, lanes, connected, idm, lane)
-    acc = idm_acceleration(cand, lanes, idm, front, delta)
+    acc = acc_here
     moving = np.flatnonzero(lane != target_lane)
     if moving.size:
-        front_t, _ = neighbours(cand, lanes, connected, idm[moving], target_lane[moving])
+        front_t, _ = neighbours(cand, coord, idm[moving], target_lane[moving])
         acc_t = idm_acceleration(cand, lanes, idm[moving], front_t, delta[moving])
+        acc = acc.copy()
         acc[moving] = np.minimum(acc[moving], acc_t)
-    acc = np.clip(acc, -ACC_MAX, ACC_MAX)
-    assert steering.shape == (n,)
+    acc = clip(acc, -ACC_MAX, ACC_MAX)
     return TrafficDecision(steering, acc, target_lane, timer)
 
 
 def _mobil(
     cand: Candidates,
     lanes: LaneTable,
-    connected: ConnectedLanes,
+    coord: np.ndarray,
     who: np.ndarray,
     new_lane: np.ndarray,
     delta: np.ndarray,
+    old_front: np.ndarray,
+    old_rear: np.ndarray,
+    self_a: np.ndarray,
 ) -> np.ndarray:
-    """``IDMVehicle.mobil`` for vehicles without a lane-specific route."""
-    new_front, new_rear = neighbours(cand, lanes, connected, who, new_lane)
-    new_rear_pred_a = idm_acceleration(cand, lanes, new_rear, who, delta)
+    """``IDMVehicle.mobil`` for vehicles without a lane-specific route (highway-env's traffic).
+
+    ``old_front``, ``old_rear`` and ``self_a`` (IDM acceleration on the current lane) are
+    already known from the tick's IDM pass.
+    """
+    new_front, new_rear = neighbours(cand, coord, who, new_lane)
+    q = who.shape[0]
+    # one batched IDM call: [new follower behind me, me behind the new leader]
+    acc = idm_acceleration(
+        cand, lanes, np.concatenate([new_rear, who]), np.concatenate([who, new_front]),
+        np.concatenate([delta, delta]),
+    )
+    new_rear_pred_a, self_pred_a = acc[:q], acc[q:]
     safe = new_rear_pred_a >= -LANE_CHANGE_MAX_BRAKING_IMPOSED
-    old_front, old_rear = neighbours(cand, lanes, connected, who, cand.lane[who])
-    self_pred_a = idm_acceleration(cand, lanes, who, new_front, delta)
-    self_a = idm_acceleration(cand, lanes, who, old_front, delta)
     gain = self_pred_a - self_a
     if POLITENESS:
         new_rear_a = idm_acceleration(cand, lanes, new_rear, new_front, delta)

@@ -20,7 +20,7 @@ import numpy as np
 from highway_env.road.road import RoadNetwork
 
 from plantrl.envs.actors import Actors, Behaviour, Kind, ObjectClass
-from plantrl.envs.contact import find_contacts, remove_inward_speed
+from plantrl.envs.contact import candidate_pairs, find_contacts, remove_inward_speed
 from plantrl.envs.controllers import Control, EgoModelConfig, ego_step
 from plantrl.envs.events import EventConfig, EventTracker, StepEvents, route_timeout_s
 from plantrl.envs.lanes import LaneTable
@@ -28,6 +28,9 @@ from plantrl.envs.route import Route
 from plantrl.envs.traffic import Candidates, ConnectedLanes, decide, integrate
 
 SIM_DT = 0.05  # s, 20 Hz
+# plain ints: comparing arrays against IntEnum members goes through enum machinery each time
+_EGO, _IDM, _STILL, _WRECK = int(Behaviour.EGO), int(Behaviour.IDM), int(Behaviour.STILL), int(Behaviour.WRECK)
+_LAYOUT = int(ObjectClass.LAYOUT)
 FOLLOW_ROAD_MARGIN = 2.5  # highway-env switches lanes VEHICLE_LENGTH / 2 before the end
 LEAVE_MARGIN = 5.0  # traffic past the end of a dead-end lane by this much leaves the world
 OUT_OF_LANE_MARGIN = 0.5  # CARLA's ALLOWED_OUT_DISTANCE
@@ -42,6 +45,27 @@ class WorldConfig:
     def __post_init__(self) -> None:
         if not np.isfinite(self.despawn_s) or self.despawn_s < 0:
             raise ValueError(f"WorldConfig.despawn_s must be >= 0, got {self.despawn_s!r}")
+
+
+@dataclass
+class _Rows:
+    alive: np.ndarray
+    idm: np.ndarray
+    wreck: np.ndarray
+    traffic_and_wrecks: np.ndarray
+    candidates: np.ndarray  # rows traffic reacts to: alive, not layout
+    candidate_is_vehicle: np.ndarray
+    idm_slot: np.ndarray  # position of each IDM row among the candidates
+
+    @classmethod
+    def of(cls, a: Actors) -> _Rows:
+        idm = np.flatnonzero(a.alive & (a.behaviour == _IDM))
+        wreck = np.flatnonzero(a.alive & (a.behaviour == _WRECK))
+        candidates = np.flatnonzero(a.alive & (a.cls != _LAYOUT))
+        slot = np.full(len(a), -1)
+        slot[candidates] = np.arange(candidates.size)
+        b = a.behaviour[candidates]
+        return cls(np.flatnonzero(a.alive), idm, wreck, np.concatenate([idm, wreck]), candidates, (b == _IDM) | (b == _EGO), slot[idm])
 
 
 class World:
@@ -75,6 +99,8 @@ class World:
         self._update_coordinates(rows, with_lanes=True)
         self.tracker: EventTracker | None = None
         self._route_hint = 0
+        self._rows_key = b""
+        self._rows_cache: _Rows | None = None
         if route is not None:
             timeout = route_timeout_s(self.cfg.events, route.s, route.speed_limit)
             self.tracker = EventTracker(self.cfg.events, route.length, timeout)
@@ -114,36 +140,31 @@ class World:
         """Advance one 20 Hz step. ``control`` drives the ego (ignored without one)."""
         a = self.actors
         dt = SIM_DT
-        alive = a.alive
-        behaviour = a.behaviour
-        idm_rows = np.flatnonzero(alive & (behaviour == Behaviour.IDM))
-        wreck_rows = np.flatnonzero(alive & (behaviour == Behaviour.WRECK))
-
-        if idm_rows.size:
-            self._follow_road(idm_rows)
-            idm_rows = np.flatnonzero(a.alive & (a.behaviour == Behaviour.IDM))
+        rows = self._rows()
+        if rows.idm.size and self._follow_road(rows.idm):
+            rows = self._rows()
+        idm_rows, wreck_rows = rows.idm, rows.wreck
         steering = np.zeros(0)
         acceleration = np.zeros(0)
         if idm_rows.size:
-            cand_rows = np.flatnonzero(a.alive & (a.cls != ObjectClass.LAYOUT))
-            slot = np.full(len(a), -1)
-            slot[cand_rows] = np.arange(cand_rows.size)
+            cand_rows = rows.candidates
             cand = Candidates(
                 rows=cand_rows,
                 position=a.position[cand_rows],
                 heading=a.heading[cand_rows],
                 speed=a.speed[cand_rows],
-                is_vehicle=np.isin(a.behaviour[cand_rows], (Behaviour.IDM, Behaviour.EGO)),
+                is_vehicle=rows.candidate_is_vehicle,
                 lane=a.lane[cand_rows],
                 target_speed=a.target_speed[cand_rows],
                 s=self._s[cand_rows],
                 r=self._r[cand_rows],
+                speed_limit=self.lanes.speed_limit[a.lane[cand_rows]],
             )
             decision = decide(
                 cand,
                 self.lanes,
                 self.connected,
-                slot[idm_rows],
+                rows.idm_slot,
                 a.target_lane[idm_rows],
                 a.timer[idm_rows],
                 a.delta[idm_rows],
@@ -154,7 +175,7 @@ class World:
             steering, acceleration = decision.steering, decision.acceleration
 
         # integrate: traffic and wrecks with highway-env's model, the ego with its own
-        moved = np.concatenate([idm_rows, wreck_rows])
+        moved = rows.traffic_and_wrecks
         if moved.size:
             steer = np.concatenate([steering, np.zeros(wreck_rows.size)])
             acc = np.concatenate([acceleration, -a.speed[wreck_rows]])  # highway-env's crash brake
@@ -181,35 +202,47 @@ class World:
         if self.ego is not None and events is not None:
             self._ego_events(events, ego_moved, contacts)
 
-    def _follow_road(self, rows: np.ndarray) -> None:
-        """highway-env's ``follow_road``: switch the target lane near its end (rare, so Python)."""
+    def _rows(self) -> _Rows:
+        """Row groups by behaviour; recomputed only when an actor changes behaviour or leaves."""
+        a = self.actors
+        key = a.alive.tobytes() + a.behaviour.tobytes()
+        if key != self._rows_key:
+            self._rows_cache = _Rows.of(a)
+            self._rows_key = key
+        assert self._rows_cache is not None
+        return self._rows_cache
+
+    def _follow_road(self, rows: np.ndarray) -> bool:
+        """highway-env's ``follow_road``: switch the target lane near its end (rare, so Python).
+        Returns whether a car left the world."""
         a = self.actors
         t = a.target_lane[rows]
         s_t = self._s[rows, t]
         near_end = s_t > self.lanes.length[t] - FOLLOW_ROAD_MARGIN
+        if not near_end.any():
+            return False
+        left = False
         for row in rows[near_end]:
             current = self.lanes.index[a.target_lane[row]]
             nxt = self.network.next_lane(current, route=None, position=a.position[row])
             if nxt == current:
                 if self._s[row, a.target_lane[row]] > self.lanes.length[a.target_lane[row]] + LEAVE_MARGIN:
                     a.alive[row] = False  # drove off the end of the map
+                    left = True
                 continue
             a.target_lane[row] = self.lanes.position_of[nxt]
+        return left
 
-    def _resolve_contacts(self, moved: np.ndarray) -> list[tuple[int, float, np.ndarray]]:
+    def _resolve_contacts(self, moved: np.ndarray) -> list[tuple[int, float, float, np.ndarray]]:
         """Find and resolve contacts of moving actors. Returns the ego's (other row, impact
-        speed, contact position) for this tick."""
+        speed, ego speed before the contact, contact position) for this tick."""
         a = self.actors
         if moved.size == 0:
             return []
-        alive_rows = np.flatnonzero(a.alive)
-        mi, ai = np.meshgrid(moved, alive_rows, indexing="ij")
-        mi, ai = mi.ravel(), ai.ravel()
-        moving_flag = np.zeros(len(a), dtype=bool)
-        moving_flag[moved] = True
-        keep = (mi != ai) & (~moving_flag[ai] | (mi < ai))
-        pairs = (mi[keep], ai[keep])
-        ego_hits: list[tuple[int, float, np.ndarray]] = []
+        moving = np.zeros(len(a), dtype=bool)
+        moving[moved] = True
+        pairs = candidate_pairs(a.position, 0.5 * np.hypot(a.length, a.width), self._rows().alive, moving)
+        ego_hits: list[tuple[int, float, float, np.ndarray]] = []
         for _ in range(3):  # a few passes so the ego ends up free of every body it touches
             found = find_contacts(a.position, a.heading, a.length, a.width, pairs=pairs)
             if len(found) == 0:
@@ -223,7 +256,7 @@ class World:
         return bool(self.actors.behaviour[row] != Behaviour.STILL)
 
     def _resolve_pair(
-        self, i: int, j: int, normal: np.ndarray, depth: float, ego_hits: list[tuple[int, float, np.ndarray]]
+        self, i: int, j: int, normal: np.ndarray, depth: float, ego_hits: list[tuple[int, float, float, np.ndarray]]
     ) -> None:
         a = self.actors
         mi, mj = self._movable(i), self._movable(j)
@@ -239,8 +272,10 @@ class World:
             assert e is not None
             v_e = a.speed[e] * np.array([np.cos(a.heading[e]), np.sin(a.heading[e])])
             v_o = a.speed[other] * np.array([np.cos(a.heading[other]), np.sin(a.heading[other])])
-            ego_hits.append((other, float(np.linalg.norm(v_e - v_o)), a.position[e].copy()))
-            a.speed[e] = remove_inward_speed(float(a.speed[e]), float(a.heading[e]), out_normal)
+            ego_hits.append((other, float(np.linalg.norm(v_e - v_o)), float(a.speed[e]), a.position[e].copy()))
+            wheel = float(np.clip(a.steering[e], -1, 1)) * self.cfg.ego.max_wheel_angle
+            slip = float(np.arctan(0.5 * np.tan(wheel)))
+            a.speed[e] = remove_inward_speed(float(a.speed[e]), float(a.heading[e]) + slip, out_normal)
             self._wreck(other)
         else:
             if Behaviour.IDM in (a.behaviour[i], a.behaviour[j]):
@@ -259,7 +294,7 @@ class World:
 
     def _despawn(self) -> None:
         a = self.actors
-        gone = a.alive & (a.behaviour == Behaviour.WRECK) & (self.t - a.wreck_since >= self.cfg.despawn_s)
+        gone = a.alive & (a.behaviour == _WRECK) & (self.t - a.wreck_since >= self.cfg.despawn_s)
         a.alive[gone] = False
 
     # ------------------------------------------------------------------ ego events
@@ -281,7 +316,7 @@ class World:
         lane = int(np.flatnonzero(inside)[np.argmin(np.abs(r[inside]))])
         return bool(allowed[lane]), dist
 
-    def _ego_events(self, events: StepEvents, moved_m: float, hits: list[tuple[int, float, np.ndarray]]) -> None:
+    def _ego_events(self, events: StepEvents, moved_m: float, hits: list[tuple[int, float, float, np.ndarray]]) -> None:
         assert self.ego is not None and self.route is not None and self.tracker is not None
         a = self.actors
         e = self.ego
@@ -294,9 +329,10 @@ class World:
                 ObjectClass(int(a.cls[row])).name.lower(),
                 Kind(int(a.kind[row])).name.lower(),
                 impact,
+                speed,
                 pos,
             )
-            for row, impact, pos in hits
+            for row, impact, speed, pos in hits
         ]
         self.tracker.tick(events, self.t, SIM_DT, float(a.speed[e]), moved_m, route_s, dist, on_route, contacts)
 

@@ -1,0 +1,97 @@
+"""The ``plantrl`` command. Each sub-command parses its arguments, calls one library
+function and prints where its results went."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def _env_config(args: argparse.Namespace) -> dict:
+    cfg: dict = {"scene": args.scene}
+    if args.scene_kwargs:
+        try:
+            cfg["scene_kwargs"] = json.loads(args.scene_kwargs)
+        except json.JSONDecodeError as exc:
+            raise SystemExit(f"--scene-kwargs is not valid JSON: {exc}") from None
+    return cfg
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    from plantrl.envs.drive import render_scene
+
+    out = render_scene(_env_config(args), seed=args.seed, out=Path(args.out))
+    print(f"wrote {out}")
+    return 0
+
+
+def cmd_drive(args: argparse.Namespace) -> int:
+    from plantrl.envs.drive import drive_scripted
+
+    summary = drive_scripted(_env_config(args), seed=args.seed, speed=args.speed, out_dir=Path(args.out),
+                             gif=not args.no_gif)
+    print(json.dumps(summary["result"], indent=2))
+    print(f"wrote {args.out}/events.json, {args.out}/summary.md, {args.out}/final.png"
+          + ("" if args.no_gif else f", {args.out}/episode.gif"))
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    if args.what != "world":
+        raise SystemExit(f"unknown benchmark {args.what!r}; known: world")
+    from plantrl.envs.benchmark import run
+
+    result = run(seconds=args.seconds, seed=args.seed)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        for key, value in result.items():
+            print(f"{key:28s} {value}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="plantrl", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    def scene_args(p: argparse.ArgumentParser) -> None:
+        from plantrl.envs.scenes import SCENES
+
+        p.add_argument("--scene", default="two_way", choices=sorted(SCENES), help="scene builder")
+        p.add_argument("--scene-kwargs", default="", help='builder arguments as JSON, e.g. \'{"curved": true}\'')
+        p.add_argument("--seed", type=int, default=0)
+
+    p = sub.add_parser("render", help="draw a scene's first frame to a PNG")
+    scene_args(p)
+    p.add_argument("--out", default="scene.png")
+    p.set_defaults(fn=cmd_render)
+
+    p = sub.add_parser("drive", help="drive a scene with a scripted route-following plan")
+    scene_args(p)
+    p.add_argument("--speed", type=float, default=8.0, help="scripted cruise speed, m/s")
+    p.add_argument("--out", default="out/drive")
+    p.add_argument("--no-gif", action="store_true", help="skip the animated GIF")
+    p.set_defaults(fn=cmd_drive)
+
+    p = sub.add_parser("bench", help="speed benchmarks")
+    p.add_argument("what", choices=["world"])
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--seconds", type=float, default=3.0, help="wall time per measurement")
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(fn=cmd_bench)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.fn(args))
+    except (ValueError, FileNotFoundError) as exc:
+        print(f"plantrl {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

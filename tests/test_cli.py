@@ -1,0 +1,41 @@
+"""The plantrl command's sub-commands, run in-process."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from plantrl.cli import main
+
+
+def test_render_writes_a_png(tmp_path: Path) -> None:
+    out = tmp_path / "scene.png"
+    assert main(["render", "--scene", "two_way", "--scene-kwargs", '{"curved": true}', "--out", str(out)]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_drive_writes_summary_and_events(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    args = ["drive", "--scene", "two_way", "--scene-kwargs", '{"length": 120, "duration_s": 6}', "--out",
+            str(tmp_path)]
+    assert main(args) == 0
+    events = json.loads((tmp_path / "events.json").read_text())
+    assert events["result"]["decisions"] == 24
+    assert events["result"]["progress_m"] > 10
+    assert (tmp_path / "episode.gif").read_bytes()[:3] == b"GIF"
+    assert "| progress_pct |" in (tmp_path / "summary.md").read_text()
+
+
+def test_bench_world_json_has_the_documented_keys(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bench", "world", "--json", "--seconds", "0.05"]) == 0
+    result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    for key in ("highway_env_steps_per_s", "plantrl_steps_per_s", "ratio", "scene40_steps_per_s",
+                "scene40_decisions_per_s"):
+        assert result[key] > 0
+    assert result["scene40_actors"] == 40
+
+
+def test_bad_scene_kwargs_is_a_clear_error(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit, match="--scene-kwargs is not valid JSON"):
+        main(["render", "--scene-kwargs", "{oops"])
