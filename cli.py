@@ -30,11 +30,14 @@ def cmd_render(args: argparse.Namespace) -> int:
 def cmd_drive(args: argparse.Namespace) -> int:
     from plantrl.envs.drive import drive_scripted
 
-    summary = drive_scripted(_env_config(args), seed=args.seed, speed=args.speed, out_dir=Path(args.out),
-                             gif=not args.no_gif)
+    summary = drive_scripted(
+        _env_config(args), seed=args.seed, speed=args.speed, out_dir=Path(args.out), gif=not args.no_gif
+    )
     print(json.dumps(summary["result"], indent=2))
-    print(f"wrote {args.out}/events.json, {args.out}/summary.md, {args.out}/final.png"
-          + ("" if args.no_gif else f", {args.out}/episode.gif"))
+    print(
+        f"wrote {args.out}/events.json, {args.out}/summary.md, {args.out}/final.png"
+        + ("" if args.no_gif else f", {args.out}/episode.gif")
+    )
     return 0
 
 
@@ -60,7 +63,9 @@ def build_parser() -> argparse.ArgumentParser:
         from plantrl.envs.scenes import SCENES
 
         p.add_argument("--scene", default="two_way", choices=sorted(SCENES), help="scene builder")
-        p.add_argument("--scene-kwargs", default="", help='builder arguments as JSON, e.g. \'{"curved": true}\'')
+        p.add_argument(
+            "--scene-kwargs", default="", help="builder arguments as JSON, e.g. '{\"curved\": true}'"
+        )
         p.add_argument("--seed", type=int, default=0)
 
     p = sub.add_parser("render", help="draw a scene's first frame to a PNG")

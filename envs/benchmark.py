@@ -2,11 +2,16 @@
 
 Measured in one process, one core:
 (a) highway-env's own ``highway-v0`` (50 vehicles) at ``simulation_frequency=20``: simulation
-    steps/s of ``Road.act(); Road.step(1/20)``, the loop its ``env.step`` runs per frame;
-(b) the same scene in our world (``scene_highway_v0``): ``World.tick`` steps/s;
-(c) a 40-actor two-way road with parked cars, cones and oncoming traffic: ``World.tick``;
+    steps/s of ``Road.act(); Road.step(1/20)``, the loop its ``env.step`` runs per frame
+    (observation and reward excluded, which flatters highway-env);
+(b) the same scene in our world (``scene_highway_v0``, its ego driven by IDM like highway-env's
+    lane-keeping controlled vehicle): ``World.tick`` steps/s;
+(c) a 40-actor two-way road with parked cars, cones and oncoming traffic (the ego stands):
+    ``World.tick`` steps/s;
 (d) full ``env.step`` decisions/s on scene (c): tokens, controllers and 5 ticks each.
-Memory: the deep size of one env (world, actors, lane table) from ``tracemalloc``.
+Memory: what one env allocates (world, actors, lane table, caches), from ``tracemalloc``.
+(a)-(c) run fresh 40 s episodes (highway-v0's duration), so every simulator is timed on the
+same stretch of simulated time; building scenes is not timed.
 """
 
 from __future__ import annotations
@@ -23,7 +28,7 @@ from plantrl.envs.env import PlanTDrivingEnv
 from plantrl.envs.lanes import LaneTable
 from plantrl.envs.scenes import Scene, add_static, locate, scene_highway_v0, scene_two_way
 from plantrl.envs.scripted import route_plan
-
+from plantrl.envs.world import World
 
 
 def scene40(rng: np.random.Generator) -> Scene:
@@ -41,59 +46,82 @@ def scene40(rng: np.random.Generator) -> Scene:
     return scene
 
 
-def _rate(fn: Any, min_seconds: float) -> float:
-    n, start = 0, time.perf_counter()
-    while True:
-        fn()
-        n += 1
-        elapsed = time.perf_counter() - start
-        if elapsed >= min_seconds:
-            return n / elapsed
+EPISODE_TICKS = 800  # 40 s at 20 Hz: highway-v0's episode duration
+
+
+def _timed_episodes(make: Any, tick: Any, min_seconds: float) -> float:
+    """Ticks per second over fresh 40 s episodes; building a scene is not timed, so every
+    simulator is measured on the same stretch of simulated time."""
+    ticks, elapsed = 0, 0.0
+    while elapsed < min_seconds:
+        state = make()
+        start = time.perf_counter()
+        for _ in range(EPISODE_TICKS):
+            tick(state)
+        elapsed += time.perf_counter() - start
+        ticks += EPISODE_TICKS
+    return ticks / elapsed
 
 
 def highway_env_steps_per_s(seconds: float, seed: int = 0) -> float:
     import gymnasium as gym
     import highway_env  # noqa: F401  (registers highway-v0)
 
-    env = gym.make("highway-v0", config={"simulation_frequency": 20, "policy_frequency": 20,
-                                         "vehicles_count": 50})
-    env.reset(seed=seed)
-    road = env.unwrapped.road  # type: ignore[attr-defined]
+    env = gym.make(
+        "highway-v0", config={"simulation_frequency": 20, "policy_frequency": 20, "vehicles_count": 50}
+    )
     dt = 1 / 20
+    episode = [seed]
 
-    def step() -> None:
+    def make() -> Any:
+        env.reset(seed=episode[0])
+        episode[0] += 1
+        return env.unwrapped.road  # type: ignore[attr-defined]
+
+    def tick(road: Any) -> None:  # what highway-env's env.step runs per simulation frame
         road.act()
         road.step(dt)
 
-    rate = _rate(step, seconds)
+    rate = _timed_episodes(make, tick, seconds)
     env.close()
     return rate
 
 
-def world_steps_per_s(scene: Scene, seconds: float) -> float:
+def world_steps_per_s(scene_fn: Any, seconds: float, seed: int = 0) -> float:
     from plantrl.envs.controllers import Control
 
-    env = PlanTDrivingEnv()
-    env.load_scene(scene)
-    world = env.world
-    assert world is not None
-    control = Control(0.0, 0.3, 0.0)
-    return _rate(lambda: world.tick(control), seconds)
+    control = Control(0.0, 0.0, 1.0)  # an ego that stands: traffic does the work
+    episode = [seed]
+
+    def make() -> World:
+        env = PlanTDrivingEnv()
+        env.load_scene(scene_fn(np.random.default_rng(episode[0])))
+        episode[0] += 1
+        assert env.world is not None
+        return env.world
+
+    return _timed_episodes(make, lambda world: world.tick(control), seconds)
 
 
 def decisions_per_s(seconds: float, seed: int = 0) -> float:
-    env = PlanTDrivingEnv(scene_factory=scene40)
-    env.reset(seed=seed)
-    state = {"env": env}
-
-    def decide() -> None:
-        e = state["env"]
-        world = e.world
-        _, _, term, trunc, _ = e.step(route_plan(world, 8.0).to_action())
-        if term or trunc:
-            e.reset(seed=seed)
-
-    return _rate(decide, seconds)
+    """Full ``env.step`` decisions/s on scene (c) with the scripted route-following plan
+    (tokens, plan execution and 5 ticks per decision; plan making included)."""
+    decisions, elapsed = 0, 0.0
+    episode = seed
+    while elapsed < seconds:
+        env = PlanTDrivingEnv(scene_factory=scene40)
+        env.reset(seed=episode)
+        episode += 1
+        start = time.perf_counter()
+        for _ in range(EPISODE_TICKS // 5):
+            world = env.world
+            assert world is not None
+            _, _, term, trunc, _ = env.step(route_plan(world, 8.0).to_action())
+            decisions += 1
+            if term or trunc:
+                break
+        elapsed += time.perf_counter() - start
+    return decisions / elapsed
 
 
 def env_memory_bytes(seed: int = 0) -> int:
@@ -112,10 +140,9 @@ def env_memory_bytes(seed: int = 0) -> int:
 
 def run(seconds: float = 3.0, seed: int = 0) -> dict[str, Any]:
     hw = highway_env_steps_per_s(seconds, seed)
-    ours = world_steps_per_s(scene_highway_v0(np.random.default_rng(seed)), seconds)
-    s40_scene = scene40(np.random.default_rng(seed))
-    n40 = len(s40_scene.actors)
-    s40 = world_steps_per_s(s40_scene, seconds)
+    ours = world_steps_per_s(lambda rng: scene_highway_v0(rng, ego_as_traffic=True), seconds, seed)
+    n40 = len(scene40(np.random.default_rng(seed)).actors)
+    s40 = world_steps_per_s(scene40, seconds, seed)
     dps = decisions_per_s(seconds, seed)
     return {
         "highway_env_steps_per_s": round(hw, 1),
@@ -127,5 +154,3 @@ def run(seconds: float = 3.0, seed: int = 0) -> dict[str, Any]:
         "env_memory_mb": round(env_memory_bytes(seed) / 2**20, 2),
         "seconds_per_measurement": seconds,
     }
-
-

@@ -71,7 +71,7 @@ def _build(cls: type, d: Any, path: str) -> Any:
         message = str(exc)
         prefix = f"{cls.__name__}."
         if message.startswith(prefix):
-            name, _, rest = message[len(prefix):].partition(" ")
+            name, _, rest = message[len(prefix) :].partition(" ")
             raise ConfigError(f"{path}.{name}: {rest}") from None
         raise ConfigError(f"{path}: {message}") from None
 

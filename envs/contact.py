@@ -27,7 +27,9 @@ class Contacts:
         return int(self.a.shape[0])
 
 
-def candidate_pairs(position: np.ndarray, reach: np.ndarray, rows: np.ndarray, moving: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def candidate_pairs(
+    position: np.ndarray, reach: np.ndarray, rows: np.ndarray, moving: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Pairs of ``rows`` whose circumscribed circles may touch, at least one of them moving.
 
     Sweep and prune along the axis of larger spread: sort by that coordinate and pair each
@@ -92,9 +94,7 @@ def find_contacts(
     hit = (o1 > 0) & (o2 > 0)
     if not hit.any():
         return none
-    ii, jj, o1, o2, ci, si, cd, sd, dx, dy = (
-        x[hit] for x in (ii, jj, o1, o2, ci, si, cd, sd, dx, dy)
-    )
+    ii, jj, o1, o2, ci, si, cd, sd, dx, dy = (x[hit] for x in (ii, jj, o1, o2, ci, si, cd, sd, dx, dy))
     li, wi, lj, wj = length[ii] / 2, width[ii] / 2, length[jj] / 2, width[jj] / 2
     cj, sj = np.cos(heading[jj]), np.sin(heading[jj])
     o3 = lj + li * cd + wi * sd - np.abs(dx * cj + dy * sj)
@@ -105,8 +105,10 @@ def find_contacts(
     ii, jj = ii[hit], jj[hit]
     overlap = np.stack([o1[hit], o2[hit], o3[hit], o4[hit]], 1)
     ci, si, cj, sj, dx, dy = ci[hit], si[hit], cj[hit], sj[hit], dx[hit], dy[hit]
-    axes = np.stack([np.stack([ci, si], -1), np.stack([-si, ci], -1), np.stack([cj, sj], -1),
-                     np.stack([-sj, cj], -1)], axis=1)  # (K, 4, 2)
+    axes = np.stack(
+        [np.stack([ci, si], -1), np.stack([-si, ci], -1), np.stack([cj, sj], -1), np.stack([-sj, cj], -1)],
+        axis=1,
+    )  # (K, 4, 2)
     best = np.argmin(overlap, axis=1)
     k = np.arange(ii.shape[0])
     normal = axes[k, best]

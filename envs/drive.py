@@ -67,7 +67,9 @@ def drive_scripted(config: dict[str, Any], seed: int, speed: float, out_dir: Pat
         "collision_classes": sorted({c["other_kind"] for c in collisions}),
         "post_crash_stop_m": [round(p["distance_m"], 2) for p in post_crash],
         "outside_lanes_pct": round(last["outside_lanes_pct"], 2),
-        "ended_by": next((k for k in ("completed", "route_deviation", "blocked", "timeout") if last[k]), "duration"),
+        "ended_by": next(
+            (k for k in ("completed", "route_deviation", "blocked", "timeout") if last[k]), "duration"
+        ),
     }
     out_dir = Path(out_dir)
     atomic.write_json(out_dir / "events.json", {"result": result, "steps": steps})
@@ -78,8 +80,14 @@ def drive_scripted(config: dict[str, Any], seed: int, speed: float, out_dir: Pat
         buf = io.BytesIO()
         frames[0].save(buf, format="GIF", save_all=True, append_images=frames[1:], duration=500, loop=0)
         atomic.write_bytes(out_dir / "episode.gif", buf.getvalue())
-    lines = ["# Scripted drive", "", f"Scene `{result['scene']}`, seed {seed}, cruise {speed} m/s.", "",
-             "| metric | value |", "| --- | --- |"]
+    lines = [
+        "# Scripted drive",
+        "",
+        f"Scene `{result['scene']}`, seed {seed}, cruise {speed} m/s.",
+        "",
+        "| metric | value |",
+        "| --- | --- |",
+    ]
     lines += [f"| {k} | {v} |" for k, v in result.items()]
     lines += ["", "![final frame](final.png)", ""]
     atomic.write_text(out_dir / "summary.md", "\n".join(lines))

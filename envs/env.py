@@ -34,8 +34,12 @@ TICKS_PER_DECISION = round(DECISION_DT / SIM_DT)
 class PlanTDrivingEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 1 / DECISION_DT}
 
-    def __init__(self, config: EnvConfig | dict[str, Any] | None = None, render_mode: str | None = None,
-                 scene_factory: Any = None) -> None:
+    def __init__(
+        self,
+        config: EnvConfig | dict[str, Any] | None = None,
+        render_mode: str | None = None,
+        scene_factory: Any = None,
+    ) -> None:
         super().__init__()
         self.cfg = config if isinstance(config, EnvConfig) else EnvConfig.from_dict(config)
         if render_mode not in (None, "rgb_array"):

@@ -15,8 +15,9 @@ Sources (carla-simulator/scenario_runner and carla-simulator/leaderboard, branch
   Inside a scenario's bypass zone the lanes beside the route count as route.
 - collisions (``CollisionTest``): a continuing contact is one collision; the same actor
   counts again only once 5 s (``MAX_ID_TIME = 5``) have passed since the two last touched,
-  or the ego has driven 3 m since then. CARLA drops collisions while the ego stands (speed < 0.1 m/s); we log them with
-  ``ego_standing=True`` so that the paper's filtering stays visible.
+  or the ego has driven 3 m since then. CARLA drops collisions while the ego stands
+  (speed < 0.1 m/s); we log them with ``ego_standing=True`` so that the paper's filtering
+  stays visible.
 
 Our own: ``post_crash`` distance, from a counted collision (ego moving) to the first moment
 the ego is below 0.1 m/s.
@@ -154,8 +155,17 @@ class EventTracker:
             if counts:
                 standing = speed_at_contact < STANDING_SPEED
                 out.collisions.append(
-                    Collision(t, other_id, other_class, other_kind, float(impact), float(speed_at_contact),
-                              standing, float(pos[0]), float(pos[1]))
+                    Collision(
+                        t,
+                        other_id,
+                        other_class,
+                        other_kind,
+                        float(impact),
+                        float(speed_at_contact),
+                        standing,
+                        float(pos[0]),
+                        float(pos[1]),
+                    )
                 )
                 self.collision_count += 1
                 self.memory[other_id] = _ContactMemory(t, self.odometer)

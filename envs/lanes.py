@@ -160,10 +160,16 @@ class LaneTable:
         else:
             p = points
             kind, start, direc, lat = (
-                self.kind[lanes], self.start[lanes], self.direction[lanes], self.lateral[lanes]
+                self.kind[lanes],
+                self.start[lanes],
+                self.direction[lanes],
+                self.lateral[lanes],
             )
             center, radius, phase0, turn = (
-                self.center[lanes], self.radius[lanes], self.start_phase[lanes], self.turn[lanes]
+                self.center[lanes],
+                self.radius[lanes],
+                self.start_phase[lanes],
+                self.turn[lanes],
             )
         d = p - start
         s = d[..., 0] * direc[..., 0] + d[..., 1] * direc[..., 1]
@@ -191,7 +197,9 @@ class LaneTable:
         lanes = np.asarray(lanes)
         s = np.asarray(s, dtype=float)
         r = np.asarray(r, dtype=float)
-        straight = self.start[lanes] + s[..., None] * self.direction[lanes] + r[..., None] * self.lateral[lanes]
+        straight = (
+            self.start[lanes] + s[..., None] * self.direction[lanes] + r[..., None] * self.lateral[lanes]
+        )
         turn = self.turn[lanes]
         phi = turn * s / self.radius[lanes] + self.start_phase[lanes]
         rad = self.radius[lanes] - r * turn
@@ -206,8 +214,10 @@ class LaneTable:
             dist = dist + np.abs(wrap_to_pi(heading[:, None] - self.heading_at(lanes, s)))
         return np.argmin(dist, axis=1)
 
-    def on_lane(self, s: np.ndarray, r: np.ndarray, lanes: np.ndarray | None = None, margin: float = 0.0) -> np.ndarray:
+    def on_lane(
+        self, s: np.ndarray, r: np.ndarray, lanes: np.ndarray | None = None, margin: float = 0.0
+    ) -> np.ndarray:
         """highway-env's ``AbstractLane.on_lane``; broadcasts over (P, L) or (P,) with lanes."""
         length = self.length if lanes is None else self.length[lanes]
         width = self.width if lanes is None else self.width[lanes]
-        return (np.abs(r) <= width / 2 + margin) & (-VEHICLE_LENGTH <= s) & (s < length + VEHICLE_LENGTH)
+        return (np.abs(r) <= width / 2 + margin) & (s >= -VEHICLE_LENGTH) & (s < length + VEHICLE_LENGTH)

@@ -132,7 +132,11 @@ def observe(world: World, cfg: ObservationConfig, last_collision_t: float | None
     if cfg.map_raster:
         obs["map"] = map_raster(world)
     if cfg.privileged:
-        since = NO_COLLISION_YET if last_collision_t is None else min(world.t - last_collision_t, NO_COLLISION_YET)
+        since = (
+            NO_COLLISION_YET
+            if last_collision_t is None
+            else min(world.t - last_collision_t, NO_COLLISION_YET)
+        )
         obs["ego_speed"] = np.array([min(a.speed[e], 100.0)], np.float32)
         obs["time_since_collision"] = np.array([since], np.float32)
         obs["remaining_route"] = np.array([max(route.length - s_now, 0.0)], np.float32)

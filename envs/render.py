@@ -34,29 +34,55 @@ def _lane_edges(world: World, lane: int, step: float = 1.0) -> tuple[np.ndarray,
     return table.position(ids, s, np.full(s.shape, w)), table.position(ids, s, np.full(s.shape, -w))
 
 
-def draw_world(ax, world: World, executor: PlanExecutor | None = None, view_m: float = 80.0,
-               centre: np.ndarray | None = None, attention: np.ndarray | None = None) -> None:
+def draw_world(
+    ax,
+    world: World,
+    executor: PlanExecutor | None = None,
+    view_m: float = 80.0,
+    centre: np.ndarray | None = None,
+    attention: np.ndarray | None = None,
+) -> None:
     """Draw the world on a matplotlib axis, centred on the ego (or ``centre``)."""
     table = world.lanes
     for lane in range(table.n):
         left, right = _lane_edges(world, lane)
-        ax.fill(np.concatenate([left[:, 0], right[::-1, 0]]), np.concatenate([left[:, 1], right[::-1, 1]]),
-                color="#e6e6e6", zorder=0, linewidth=0)
+        ax.fill(
+            np.concatenate([left[:, 0], right[::-1, 0]]),
+            np.concatenate([left[:, 1], right[::-1, 1]]),
+            color="#e6e6e6",
+            zorder=0,
+            linewidth=0,
+        )
         for edge, line in ((left, table.left_line[lane]), (right, table.right_line[lane])):
             if line == LineType.NONE:
                 continue
             style = "--" if line == LineType.STRIPED else "-"
             ax.plot(edge[:, 0], edge[:, 1], style, color="#555555", linewidth=0.8, zorder=1)
     if world.route is not None:
-        ax.plot(world.route.points[:, 0], world.route.points[:, 1], color="#2ca02c", alpha=0.35,
-                linewidth=3, zorder=2)
+        ax.plot(
+            world.route.points[:, 0],
+            world.route.points[:, 1],
+            color="#2ca02c",
+            alpha=0.35,
+            linewidth=3,
+            zorder=2,
+        )
     a = world.actors
     corners = a.corners()
     for row in np.flatnonzero(a.alive):
         colour = WRECK_COLOUR if a.behaviour[row] == Behaviour.WRECK else KIND_COLOUR[Kind(int(a.kind[row]))]
         alpha = 0.9 if attention is None else 0.25 + 0.75 * float(attention[row])
-        ax.add_patch(Polygon(corners[row], closed=True, facecolor=colour, edgecolor="black",
-                             linewidth=0.5, alpha=alpha, zorder=3))
+        ax.add_patch(
+            Polygon(
+                corners[row],
+                closed=True,
+                facecolor=colour,
+                edgecolor="black",
+                linewidth=0.5,
+                alpha=alpha,
+                zorder=3,
+            )
+        )
     if executor is not None and executor.path_world is not None:
         p = executor.path_world
         ax.plot(p[:, 0], p[:, 1], color="#9467bd", linewidth=1.5, zorder=4)
@@ -76,7 +102,9 @@ def draw_world(ax, world: World, executor: PlanExecutor | None = None, view_m: f
     ax.set_yticks([])
 
 
-def render_world(world: World, executor: PlanExecutor | None, size: tuple[int, int], view_m: float) -> np.ndarray:
+def render_world(
+    world: World, executor: PlanExecutor | None, size: tuple[int, int], view_m: float
+) -> np.ndarray:
     """An (H, W, 3) uint8 bird's-eye image."""
     dpi = 100
     fig = plt.figure(figsize=(size[0] / dpi, size[1] / dpi), dpi=dpi)

@@ -13,7 +13,7 @@ further right.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -84,13 +84,29 @@ def _add_direction(
                 if angle > 0:  # left turn: centre on the left, phase grows (highway-env "clockwise")
                     centre = np.array([x - radius * np.sin(h), y + radius * np.cos(h)])
                     phase0 = h - np.pi / 2
-                    lane = CircularLane(centre, radius - offset, phase0, phase0 + angle, clockwise=True,
-                                        width=width, line_types=lines, speed_limit=speed_limit)
+                    lane = CircularLane(
+                        centre,
+                        radius - offset,
+                        phase0,
+                        phase0 + angle,
+                        clockwise=True,
+                        width=width,
+                        line_types=lines,
+                        speed_limit=speed_limit,
+                    )
                 else:
                     centre = np.array([x + radius * np.sin(h), y - radius * np.cos(h)])
                     phase0 = h + np.pi / 2
-                    lane = CircularLane(centre, radius + offset, phase0, phase0 + angle, clockwise=False,
-                                        width=width, line_types=lines, speed_limit=speed_limit)
+                    lane = CircularLane(
+                        centre,
+                        radius + offset,
+                        phase0,
+                        phase0 + angle,
+                        clockwise=False,
+                        width=width,
+                        line_types=lines,
+                        speed_limit=speed_limit,
+                    )
             else:
                 raise ValueError(f"unknown road segment {seg!r}")
             net.add_lane(a, b, lane)
@@ -120,14 +136,16 @@ def two_way_road(
     if lanes_per_direction not in (1, 2):
         raise ValueError(f"lanes_per_direction must be 1 or 2, got {lanes_per_direction}")
     net = RoadNetwork()
-    fwd = _add_direction(net, "f", (0.0, 0.0, 0.0), segments, lanes_per_direction, speed_limit,
-                         LineType.STRIPED)
+    fwd = _add_direction(
+        net, "f", (0.0, 0.0, 0.0), segments, lanes_per_direction, speed_limit, LineType.STRIPED
+    )
     end = (0.0, 0.0, 0.0)
     for seg in segments:
         end = _advance(end, seg)
     back = (end[0], end[1], end[2] + np.pi)
-    onc = _add_direction(net, "o", back, _reverse(segments), lanes_per_direction, speed_limit,
-                         LineType.STRIPED)
+    onc = _add_direction(
+        net, "o", back, _reverse(segments), lanes_per_direction, speed_limit, LineType.STRIPED
+    )
     return net, fwd, onc
 
 
@@ -138,8 +156,7 @@ def one_way_road(
     if lanes < 1:
         raise ValueError(f"lanes must be >= 1, got {lanes}")
     net = RoadNetwork()
-    nodes = _add_direction(net, "f", (0.0, 0.0, 0.0), segments, lanes, speed_limit,
-                           LineType.CONTINUOUS_LINE)
+    nodes = _add_direction(net, "f", (0.0, 0.0, 0.0), segments, lanes, speed_limit, LineType.CONTINUOUS_LINE)
     return net, nodes
 
 
@@ -170,42 +187,92 @@ def sequence_length(table: LaneTable, lanes: Sequence[LaneIndex]) -> float:
 
 
 # ---------------------------------------------------------------------------- actors
-def add_ego(actors: Actors, table: LaneTable, lane: LaneIndex, s: float, speed: float = 0.0,
-            lateral: float = 0.0, yaw: float = 0.0) -> int:
+def add_ego(
+    actors: Actors,
+    table: LaneTable,
+    lane: LaneIndex,
+    s: float,
+    speed: float = 0.0,
+    lateral: float = 0.0,
+    yaw: float = 0.0,
+) -> int:
     row = table.position_of[lane]
     pos = table.position(np.array([row]), np.array([s]), np.array([lateral]))[0]
     heading = float(table.heading_at(np.array([row]), np.array([s]))[0]) + yaw
     return actors.append(Kind.EGO, pos, heading, speed, behaviour=Behaviour.EGO, lane=row, tag="ego")
 
 
-def add_car(actors: Actors, table: LaneTable, lane: LaneIndex, s: float, speed: float,
-            target_speed: float | None = None, delta: float = 4.0, lane_change: bool = True,
-            tag: str = "traffic") -> int:
+def add_car(
+    actors: Actors,
+    table: LaneTable,
+    lane: LaneIndex,
+    s: float,
+    speed: float,
+    target_speed: float | None = None,
+    delta: float = 4.0,
+    lane_change: bool = True,
+    tag: str = "traffic",
+) -> int:
     """An IDM/MOBIL car on a lane (highway-env's default timer phase)."""
     row = table.position_of[lane]
     pos = table.position(np.array([row]), np.array([s]), np.array([0.0]))[0]
     heading = float(table.heading_at(np.array([row]), np.array([s]))[0])
-    return actors.append(Kind.CAR, pos, heading, speed, behaviour=Behaviour.IDM, lane=row,
-                         target_speed=target_speed, delta=delta, timer=float(initial_timer(pos)),
-                         lane_change=lane_change, tag=tag)
+    return actors.append(
+        Kind.CAR,
+        pos,
+        heading,
+        speed,
+        behaviour=Behaviour.IDM,
+        lane=row,
+        target_speed=target_speed,
+        delta=delta,
+        timer=float(initial_timer(pos)),
+        lane_change=lane_change,
+        tag=tag,
+    )
 
 
-def add_static(actors: Actors, table: LaneTable, kind: Kind, lane: LaneIndex, s: float,
-               lateral: float = 0.0, yaw: float = 0.0, length: float | None = None,
-               width: float | None = None, tag: str = "") -> int:
+def add_static(
+    actors: Actors,
+    table: LaneTable,
+    kind: Kind,
+    lane: LaneIndex,
+    s: float,
+    lateral: float = 0.0,
+    yaw: float = 0.0,
+    length: float | None = None,
+    width: float | None = None,
+    tag: str = "",
+) -> int:
     """A parked car, cone, warning sign or fence segment at lane coordinates."""
     if kind in (Kind.EGO, Kind.CAR):
         raise ValueError(f"{kind.name} is not a static actor")
     row = table.position_of[lane]
     pos = table.position(np.array([row]), np.array([s]), np.array([lateral]))[0]
     heading = float(table.heading_at(np.array([row]), np.array([s]))[0]) + yaw
-    return actors.append(kind, pos, heading, 0.0, behaviour=Behaviour.STILL, length=length,
-                         width=width, tag=tag or kind.name.lower())
+    return actors.append(
+        kind,
+        pos,
+        heading,
+        0.0,
+        behaviour=Behaviour.STILL,
+        length=length,
+        width=width,
+        tag=tag or kind.name.lower(),
+    )
 
 
-def add_traffic_flow(actors: Actors, table: LaneTable, lanes: Sequence[LaneIndex], rng: np.random.Generator,
-                     density: float, speed: float, s_range: tuple[float, float],
-                     keep_clear: tuple[float, float] | None = None, tag: str = "traffic") -> int:
+def add_traffic_flow(
+    actors: Actors,
+    table: LaneTable,
+    lanes: Sequence[LaneIndex],
+    rng: np.random.Generator,
+    density: float,
+    speed: float,
+    s_range: tuple[float, float],
+    keep_clear: tuple[float, float] | None = None,
+    tag: str = "traffic",
+) -> int:
     """Cars along a lane sequence at ``density`` cars per 100 m, gaps drawn from the
     generator, speeds around ``speed``; none inside ``keep_clear`` (route arc length)."""
     s0, s1 = s_range
@@ -216,16 +283,22 @@ def add_traffic_flow(actors: Actors, table: LaneTable, lanes: Sequence[LaneIndex
         if keep_clear is None or not (keep_clear[0] <= s <= keep_clear[1]):
             lane, s_local = locate(table, lanes, s)
             v = speed * rng.uniform(0.85, 1.0)
-            add_car(actors, table, lane, s_local, v, target_speed=speed, delta=rng.uniform(3.5, 4.5),
-                    tag=tag)
+            add_car(actors, table, lane, s_local, v, target_speed=speed, delta=rng.uniform(3.5, 4.5), tag=tag)
             placed += 1
         gap = max(KIND_SIZE[Kind.CAR][0] + 10.0, rng.exponential(100.0 / max(density, 1e-6)))
         s += gap
     return placed
 
 
-def add_fence(actors: Actors, table: LaneTable, lane: LaneIndex, s0: float, s1: float, lateral: float,
-              tag: str = "fence") -> int:
+def add_fence(
+    actors: Actors,
+    table: LaneTable,
+    lane: LaneIndex,
+    s0: float,
+    s1: float,
+    lateral: float,
+    tag: str = "fence",
+) -> int:
     """Fence segments (4 m each) along a lane at a lateral offset. Never tokens."""
     seg = KIND_SIZE[Kind.FENCE][0]
     count = 0
@@ -236,15 +309,27 @@ def add_fence(actors: Actors, table: LaneTable, lane: LaneIndex, s0: float, s1: 
 
 
 # ---------------------------------------------------------------------------- scenes
-def scene_two_way(rng: np.random.Generator, *, lanes_per_direction: int = 1, curved: bool = False,
-                  length: float = 250.0, speed_limit_kmh: float = 50.0, oncoming_density: float = 2.0,
-                  parked: int = 3, cones: bool = True, duration_s: float = 40.0) -> Scene:
+def scene_two_way(
+    rng: np.random.Generator,
+    *,
+    lanes_per_direction: int = 1,
+    curved: bool = False,
+    length: float = 250.0,
+    speed_limit_kmh: float = 50.0,
+    oncoming_density: float = 2.0,
+    parked: int = 3,
+    cones: bool = True,
+    duration_s: float = 40.0,
+) -> Scene:
     """A two-way road with oncoming traffic, parked cars on the verge and an optional
     construction site (cones and a warning sign) blocking the ego lane. With all defaults
     this is the benchmark's "scene (c)" family."""
     if curved:
-        segs: list[Segment] = [("straight", length * 0.3), ("arc", 60.0, np.pi / 4),
-                               ("straight", length * 0.3)]
+        segs: list[Segment] = [
+            ("straight", length * 0.3),
+            ("arc", 60.0, np.pi / 4),
+            ("straight", length * 0.3),
+        ]
     else:
         segs = [("straight", length)]
     limit = kmh(speed_limit_kmh)
@@ -269,8 +354,9 @@ def scene_two_way(rng: np.random.Generator, *, lanes_per_direction: int = 1, cur
         add_static(actors, table, Kind.WARNING_SIGN, sign_lane, sign_s, tag="construction")
         for k in range(5):
             cone_lane, cone_s = locate(table, route, site + 2.0 * k)
-            add_static(actors, table, Kind.CONE, cone_lane, cone_s, lateral=(k % 2 - 0.5) * 1.2,
-                       tag="construction")
+            add_static(
+                actors, table, Kind.CONE, cone_lane, cone_s, lateral=(k % 2 - 0.5) * 1.2, tag="construction"
+            )
         bypass.append((site - 30.0, site + 30.0))
     # parked cars on the right verge, spread along the road
     outer_route = route_lanes(net, fwd[0], fwd[-1], lanes_per_direction - 1)
@@ -281,12 +367,22 @@ def scene_two_way(rng: np.random.Generator, *, lanes_per_direction: int = 1, cur
     return Scene(net, actors, route, 10.0, None, duration_s, bypass, name="two_way")
 
 
-def scene_multi_lane(rng: np.random.Generator, *, lanes: int = 3, length: float = 400.0,
-                     speed_limit_kmh: float = 100.0, density: float = 3.0, curved: bool = False,
-                     duration_s: float = 40.0) -> Scene:
+def scene_multi_lane(
+    rng: np.random.Generator,
+    *,
+    lanes: int = 3,
+    length: float = 400.0,
+    speed_limit_kmh: float = 100.0,
+    density: float = 3.0,
+    curved: bool = False,
+    duration_s: float = 40.0,
+) -> Scene:
     """A one-way multi-lane road with IDM/MOBIL traffic in every lane."""
-    segs: list[Segment] = [("straight", length)] if not curved else [
-        ("straight", length * 0.4), ("arc", 200.0, -np.pi / 6), ("straight", length * 0.4)]
+    segs: list[Segment] = (
+        [("straight", length)]
+        if not curved
+        else [("straight", length * 0.4), ("arc", 200.0, -np.pi / 6), ("straight", length * 0.4)]
+    )
     limit = kmh(speed_limit_kmh)
     net, nodes = one_way_road(segs, lanes, limit)
     table = LaneTable.from_network(net)
@@ -301,9 +397,12 @@ def scene_multi_lane(rng: np.random.Generator, *, lanes: int = 3, length: float 
     return Scene(net, actors, route, 20.0, None, duration_s, name="multi_lane")
 
 
-def scene_highway_v0(rng: np.random.Generator, *, vehicles: int = 50, lanes: int = 4) -> Scene:
+def scene_highway_v0(
+    rng: np.random.Generator, *, vehicles: int = 50, lanes: int = 4, ego_as_traffic: bool = False
+) -> Scene:
     """highway-env's ``highway-v0`` scene: 4 lanes on ``straight_road_network`` (limit 30 m/s),
-    the ego plus ``vehicles - 1`` IDM cars spaced by ``Vehicle.create_random``'s rule."""
+    the ego plus ``vehicles - 1`` IDM cars spaced by ``Vehicle.create_random``'s rule.
+    ``ego_as_traffic`` makes the ego's car an IDM car too (the benchmark's like-for-like)."""
     net = RoadNetwork.straight_road_network(lanes, speed_limit=30, length=10000)
     table = LaneTable.from_network(net)
     actors = Actors()
@@ -311,17 +410,27 @@ def scene_highway_v0(rng: np.random.Generator, *, vehicles: int = 50, lanes: int
     ego_lane = lane_ids[int(rng.integers(lanes))]
     offset = 2 * (12 + 25.0) * np.exp(-5 / 40 * lanes)
     x = 3 * offset
-    add_ego(actors, table, ego_lane, x, speed=25.0)
+    if ego_as_traffic:
+        add_car(actors, table, ego_lane, x, 25.0, lane_change=False, tag="ego-as-traffic")
+    else:
+        add_ego(actors, table, ego_lane, x, speed=25.0)
     for _ in range(vehicles - 1):
         speed = rng.uniform(0.7 * 30, 0.8 * 30)
         offset = (12 + speed) * np.exp(-5 / 40 * lanes)
         x += offset * rng.uniform(0.9, 1.1)
         add_car(actors, table, lane_ids[int(rng.integers(lanes))], x, speed, delta=rng.uniform(3.5, 4.5))
-    return Scene(net, actors, [ego_lane], float(3 * 2 * (12 + 25.0) * np.exp(-5 / 40 * lanes)), None, 40.0,
-                 name="highway_v0")
+    return Scene(
+        net,
+        actors,
+        [ego_lane],
+        float(3 * 2 * (12 + 25.0) * np.exp(-5 / 40 * lanes)),
+        None,
+        40.0,
+        name="highway_v0",
+    )
 
 
-SCENES = {
+SCENES: dict[str, Callable[..., Scene]] = {
     "two_way": scene_two_way,
     "multi_lane": scene_multi_lane,
     "highway_v0": scene_highway_v0,

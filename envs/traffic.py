@@ -262,6 +262,11 @@ def decide(
     # highway-env runs ``act`` vehicle by vehicle, so vehicle i sees this tick's decisions
     # of the vehicles before it in the list and last tick's of those after it.
     changing = np.flatnonzero(~settled & lane_change)
+    # only vehicles that are themselves mid-change can make another abort: with fewer than
+    # two of them (the usual case) there is nothing to check
+    mid_change = (lane != target_lane) | (lane != target_before)
+    if np.count_nonzero(mid_change) < 2:
+        changing = changing[:0]
     order = np.arange(n)
     for i in changing:
         if lanes.index[lane[i]][:2] != lanes.index[target_lane[i]][:2]:
@@ -319,7 +324,10 @@ def _mobil(
     q = who.shape[0]
     # one batched IDM call: [new follower behind me, me behind the new leader]
     acc = idm_acceleration(
-        cand, lanes, np.concatenate([new_rear, who]), np.concatenate([who, new_front]),
+        cand,
+        lanes,
+        np.concatenate([new_rear, who]),
+        np.concatenate([who, new_front]),
         np.concatenate([delta, delta]),
     )
     new_rear_pred_a, self_pred_a = acc[:q], acc[q:]

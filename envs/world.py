@@ -29,7 +29,12 @@ from plantrl.envs.traffic import Candidates, ConnectedLanes, decide, integrate
 
 SIM_DT = 0.05  # s, 20 Hz
 # plain ints: comparing arrays against IntEnum members goes through enum machinery each time
-_EGO, _IDM, _STILL, _WRECK = int(Behaviour.EGO), int(Behaviour.IDM), int(Behaviour.STILL), int(Behaviour.WRECK)
+_EGO, _IDM, _STILL, _WRECK = (
+    int(Behaviour.EGO),
+    int(Behaviour.IDM),
+    int(Behaviour.STILL),
+    int(Behaviour.WRECK),
+)
 _LAYOUT = int(ObjectClass.LAYOUT)
 FOLLOW_ROAD_MARGIN = 2.5  # highway-env switches lanes VEHICLE_LENGTH / 2 before the end
 LEAVE_MARGIN = 5.0  # traffic past the end of a dead-end lane by this much leaves the world
@@ -65,7 +70,15 @@ class _Rows:
         slot = np.full(len(a), -1)
         slot[candidates] = np.arange(candidates.size)
         b = a.behaviour[candidates]
-        return cls(np.flatnonzero(a.alive), idm, wreck, np.concatenate([idm, wreck]), candidates, (b == _IDM) | (b == _EGO), slot[idm])
+        return cls(
+            np.flatnonzero(a.alive),
+            idm,
+            wreck,
+            np.concatenate([idm, wreck]),
+            candidates,
+            (b == _IDM) | (b == _EGO),
+            slot[idm],
+        )
 
 
 class World:
@@ -256,7 +269,12 @@ class World:
         return bool(self.actors.behaviour[row] != Behaviour.STILL)
 
     def _resolve_pair(
-        self, i: int, j: int, normal: np.ndarray, depth: float, ego_hits: list[tuple[int, float, float, np.ndarray]]
+        self,
+        i: int,
+        j: int,
+        normal: np.ndarray,
+        depth: float,
+        ego_hits: list[tuple[int, float, float, np.ndarray]],
     ) -> None:
         a = self.actors
         mi, mj = self._movable(i), self._movable(j)
@@ -272,7 +290,9 @@ class World:
             assert e is not None
             v_e = a.speed[e] * np.array([np.cos(a.heading[e]), np.sin(a.heading[e])])
             v_o = a.speed[other] * np.array([np.cos(a.heading[other]), np.sin(a.heading[other])])
-            ego_hits.append((other, float(np.linalg.norm(v_e - v_o)), float(a.speed[e]), a.position[e].copy()))
+            ego_hits.append(
+                (other, float(np.linalg.norm(v_e - v_o)), float(a.speed[e]), a.position[e].copy())
+            )
             wheel = float(np.clip(a.steering[e], -1, 1)) * self.cfg.ego.max_wheel_angle
             slip = float(np.arctan(0.5 * np.tan(wheel)))
             a.speed[e] = remove_inward_speed(float(a.speed[e]), float(a.heading[e]) + slip, out_normal)
@@ -316,7 +336,9 @@ class World:
         lane = int(np.flatnonzero(inside)[np.argmin(np.abs(r[inside]))])
         return bool(allowed[lane]), dist
 
-    def _ego_events(self, events: StepEvents, moved_m: float, hits: list[tuple[int, float, float, np.ndarray]]) -> None:
+    def _ego_events(
+        self, events: StepEvents, moved_m: float, hits: list[tuple[int, float, float, np.ndarray]]
+    ) -> None:
         assert self.ego is not None and self.route is not None and self.tracker is not None
         a = self.actors
         e = self.ego
@@ -334,7 +356,9 @@ class World:
             )
             for row, impact, speed, pos in hits
         ]
-        self.tracker.tick(events, self.t, SIM_DT, float(a.speed[e]), moved_m, route_s, dist, on_route, contacts)
+        self.tracker.tick(
+            events, self.t, SIM_DT, float(a.speed[e]), moved_m, route_s, dist, on_route, contacts
+        )
 
     @property
     def route_s(self) -> float:

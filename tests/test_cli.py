@@ -12,13 +12,22 @@ from plantrl.cli import main
 
 def test_render_writes_a_png(tmp_path: Path) -> None:
     out = tmp_path / "scene.png"
-    assert main(["render", "--scene", "two_way", "--scene-kwargs", '{"curved": true}', "--out", str(out)]) == 0
+    assert (
+        main(["render", "--scene", "two_way", "--scene-kwargs", '{"curved": true}', "--out", str(out)]) == 0
+    )
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_drive_writes_summary_and_events(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    args = ["drive", "--scene", "two_way", "--scene-kwargs", '{"length": 120, "duration_s": 6}', "--out",
-            str(tmp_path)]
+    args = [
+        "drive",
+        "--scene",
+        "two_way",
+        "--scene-kwargs",
+        '{"length": 120, "duration_s": 6}',
+        "--out",
+        str(tmp_path),
+    ]
     assert main(args) == 0
     events = json.loads((tmp_path / "events.json").read_text())
     assert events["result"]["decisions"] == 24
@@ -30,8 +39,13 @@ def test_drive_writes_summary_and_events(tmp_path: Path, capsys: pytest.CaptureF
 def test_bench_world_json_has_the_documented_keys(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["bench", "world", "--json", "--seconds", "0.05"]) == 0
     result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    for key in ("highway_env_steps_per_s", "plantrl_steps_per_s", "ratio", "scene40_steps_per_s",
-                "scene40_decisions_per_s"):
+    for key in (
+        "highway_env_steps_per_s",
+        "plantrl_steps_per_s",
+        "ratio",
+        "scene40_steps_per_s",
+        "scene40_decisions_per_s",
+    ):
         assert result[key] > 0
     assert result["scene40_actors"] == 40
 

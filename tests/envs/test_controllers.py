@@ -39,7 +39,7 @@ def test_straight_road_cross_track_below_10cm_after_3s() -> None:
     trace = _drive(_straight, 10.0, 10.0, 6.0, (0.0, 1.0))
     cte = np.array([abs(p[1]) for p, _ in trace])
     assert cte[0] > 0.5  # it did start off the line
-    assert cte[int(3 / DT):].max() < 0.1
+    assert cte[int(3 / DT) :].max() < 0.1
 
 
 def test_30m_curve_at_8ms_cross_track_below_half_metre() -> None:
@@ -58,7 +58,7 @@ def test_30m_curve_at_8ms_cross_track_below_half_metre() -> None:
 def test_speed_within_half_a_metre_per_second_after_5s() -> None:
     trace = _drive(_straight, 0.0, 10.0, 10.0, (0.0, 0.0))
     speeds = np.array([v for _, v in trace])
-    assert np.abs(speeds[int(5 / DT):] - 10.0).max() < 0.5
+    assert np.abs(speeds[int(5 / DT) :] - 10.0).max() < 0.5
 
 
 def test_pdm_lite_rules() -> None:

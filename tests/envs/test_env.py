@@ -95,8 +95,15 @@ def _token_scene(objects: list[tuple[Kind, float, float]], **obs_cfg) -> dict:
 
 
 def test_fences_are_never_tokens_and_the_range_is_the_plant2_ellipse() -> None:
-    obs = _token_scene([(Kind.FENCE, 5.0, -3.0), (Kind.CONE, 90.0, 0.0), (Kind.CONE, -45.0, 0.0),
-                        (Kind.CONE, -55.0, 0.0), (Kind.PARKED_CAR, 20.0, -3.0)])
+    obs = _token_scene(
+        [
+            (Kind.FENCE, 5.0, -3.0),
+            (Kind.CONE, 90.0, 0.0),
+            (Kind.CONE, -45.0, 0.0),
+            (Kind.CONE, -55.0, 0.0),
+            (Kind.PARKED_CAR, 20.0, -3.0),
+        ]
+    )
     xs = sorted(float(x) for x, c in zip(obs["objects"][:, 0], obs["object_class"], strict=True) if c)
     assert np.allclose(xs, [-45.0, 20.0, 90.0], atol=1e-3)  # the fence and the cone at -55 m are not
     assert ObjectClass.LAYOUT not in obs["object_class"].tolist()
@@ -134,8 +141,14 @@ def _snapshot(env: PlanTDrivingEnv):
     [
         (np.zeros(55, np.float32), r"action must have shape \(56,\)"),
         (np.zeros((28, 2), np.float32), r"action must have shape \(56,\)"),
-        (np.where(np.arange(56) == 3, np.nan, 0.0).astype(np.float32), r"action\[3\] \(path point 1\) is nan"),
-        (np.where(np.arange(56) == 50, np.inf, 0.0).astype(np.float32), r"action\[50\] \(waypoints point 5\)"),
+        (
+            np.where(np.arange(56) == 3, np.nan, 0.0).astype(np.float32),
+            r"action\[3\] \(path point 1\) is nan",
+        ),
+        (
+            np.where(np.arange(56) == 50, np.inf, 0.0).astype(np.float32),
+            r"action\[50\] \(waypoints point 5\)",
+        ),
     ],
 )
 def test_bad_actions_raise_and_leave_the_world_unchanged(action: np.ndarray, message: str) -> None:

@@ -28,9 +28,19 @@ def _highway_env_road(seed: int, lane_change: bool, vehicles: int) -> Road:
 def _mirror(road: Road) -> World:
     actors = Actors()
     for v in road.vehicles:
-        actors.append(Kind.CAR, v.position.copy(), v.heading, v.speed, behaviour=Behaviour.IDM,
-                      length=v.LENGTH, width=v.WIDTH, target_speed=v.target_speed, delta=v.DELTA,
-                      timer=v.timer, lane_change=v.enable_lane_change)
+        actors.append(
+            Kind.CAR,
+            v.position.copy(),
+            v.heading,
+            v.speed,
+            behaviour=Behaviour.IDM,
+            length=v.LENGTH,
+            width=v.WIDTH,
+            target_speed=v.target_speed,
+            delta=v.DELTA,
+            timer=v.timer,
+            lane_change=v.enable_lane_change,
+        )
     world = World(road.network, actors)
     for k, v in enumerate(road.vehicles):
         world.actors.target_lane[k] = world.lanes.position_of[v.target_lane_index]
