@@ -22,8 +22,10 @@ def _env_config(args: argparse.Namespace) -> dict:
 def cmd_render(args: argparse.Namespace) -> int:
     from plantrl.envs.drive import render_scene
 
-    out = render_scene(_env_config(args), seed=args.seed, out=Path(args.out))
-    print(f"wrote {out}")
+    written = render_scene(
+        _env_config(args), seed=args.seed, out=Path(args.out), gif=Path(args.gif) if args.gif else None
+    )
+    print("wrote " + ", ".join(str(p) for p in written))
     return 0
 
 
@@ -60,7 +62,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     def scene_args(p: argparse.ArgumentParser) -> None:
-        from plantrl.envs.scenes import SCENES
+        from plantrl.envs.catalog import SCENES
 
         p.add_argument("--scene", default="two_way", choices=sorted(SCENES), help="scene builder")
         p.add_argument(
@@ -68,9 +70,12 @@ def build_parser() -> argparse.ArgumentParser:
         )
         p.add_argument("--seed", type=int, default=0)
 
-    p = sub.add_parser("render", help="draw a scene's first frame to a PNG")
+    p = sub.add_parser("render", help="draw a scene's first frame to a PNG (and an episode to a GIF)")
     scene_args(p)
     p.add_argument("--out", default="scene.png")
+    p.add_argument(
+        "--gif", default="", help="also drive an episode with the scripted plan and write this GIF"
+    )
     p.set_defaults(fn=cmd_render)
 
     p = sub.add_parser("drive", help="drive a scene with a scripted route-following plan")

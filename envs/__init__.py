@@ -10,6 +10,8 @@ ENV_IDS = {
     "plantrl/TwoWayRoadCurved-v0": {"scene": "two_way", "scene_kwargs": {"curved": True}},
     "plantrl/TwoWayRoad2x2-v0": {"scene": "two_way", "scene_kwargs": {"lanes_per_direction": 2}},
     "plantrl/MultiLane-v0": {"scene": "multi_lane"},
+    "plantrl/JunctionLights-v0": {"scene": "junction", "scene_kwargs": {"control": "lights"}},
+    "plantrl/JunctionStop-v0": {"scene": "junction", "scene_kwargs": {"control": "stop"}},
 }
 
 for _env_id, _config in ENV_IDS.items():

@@ -36,6 +36,8 @@ class Behaviour(IntEnum):
     IDM = 1  # highway-env IDM + MOBIL traffic
     STILL = 2  # parked cars, cones, signs, fences: never move on their own
     WRECK = 3  # a hit actor: brakes to a stop and is removed after ``despawn_s``
+    WALKER = 4  # a pedestrian walking a straight crossing path once triggered (envs/rules.py)
+    SIGNAL = 5  # a traffic light or stop sign: a token, never a body
 
 
 class Kind(IntEnum):
@@ -47,6 +49,10 @@ class Kind(IntEnum):
     CONE = 3
     WARNING_SIGN = 4
     FENCE = 5
+    PEDESTRIAN = 6
+    EMERGENCY_CAR = 7
+    TRAFFIC_LIGHT = 8
+    STOP_SIGN = 9
 
 
 KIND_CLASS = {
@@ -56,6 +62,10 @@ KIND_CLASS = {
     Kind.CONE: ObjectClass.STATIC,
     Kind.WARNING_SIGN: ObjectClass.STATIC,
     Kind.FENCE: ObjectClass.LAYOUT,
+    Kind.PEDESTRIAN: ObjectClass.PEDESTRIAN,
+    Kind.EMERGENCY_CAR: ObjectClass.EMERGENCY,
+    Kind.TRAFFIC_LIGHT: ObjectClass.TRAFFIC_LIGHT,
+    Kind.STOP_SIGN: ObjectClass.STOP_SIGN,
 }
 
 # Default footprints (length, width) in metres.
@@ -66,6 +76,10 @@ KIND_SIZE = {
     Kind.CONE: (0.4, 0.4),
     Kind.WARNING_SIGN: (0.6, 1.6),
     Kind.FENCE: (4.0, 0.3),
+    Kind.PEDESTRIAN: (0.6, 0.6),
+    Kind.EMERGENCY_CAR: (5.5, 2.1),
+    Kind.TRAFFIC_LIGHT: (0.5, 4.0),  # a bar across the lane at the stop line
+    Kind.STOP_SIGN: (0.5, 4.0),
 }
 
 
@@ -92,6 +106,16 @@ class Actors:
     lane_change: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
     steering: np.ndarray = field(default_factory=lambda: np.zeros(0))
     acceleration: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    # rule-bearing behaviour (envs/rules.py)
+    solid: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))  # takes part in contact
+    lat_offset: np.ndarray = field(default_factory=lambda: np.zeros(0))  # m left of lane centre (making way)
+    next_lane: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))  # chosen turn, -1 none
+    speed_factor: np.ndarray = field(
+        default_factory=lambda: np.zeros(0)
+    )  # target speed x, e.g. when making way
+    exempt_limit: np.ndarray = field(
+        default_factory=lambda: np.zeros(0, dtype=bool)
+    )  # emergency: over the limit
     # contact state
     wreck_since: np.ndarray = field(default_factory=lambda: np.zeros(0))
     tag: list[str] = field(default_factory=list)
@@ -138,6 +162,11 @@ class Actors:
             "steering": 0.0,
             "acceleration": 0.0,
             "wreck_since": np.inf,
+            "solid": behaviour != Behaviour.SIGNAL,
+            "lat_offset": 0.0,
+            "next_lane": -1,
+            "speed_factor": 1.0,
+            "exempt_limit": kind == Kind.EMERGENCY_CAR,
         }
         for f in fields(self):
             if f.name == "tag":

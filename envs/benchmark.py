@@ -6,8 +6,8 @@ Measured in one process, one core:
     (observation and reward excluded, which flatters highway-env);
 (b) the same scene in our world (``scene_highway_v0``, its ego driven by IDM like highway-env's
     lane-keeping controlled vehicle): ``World.tick`` steps/s;
-(c) a 40-actor two-way road with parked cars, cones and oncoming traffic (the ego stands):
-    ``World.tick`` steps/s;
+(c) a 40-actor two-way road with parked cars, cones, oncoming traffic and the rule-bearing
+    actors (light, pedestrian, cut-in car, emergency vehicle; the ego stands): ``World.tick``;
 (d) full ``env.step`` decisions/s on scene (c): tokens, controllers and 5 ticks each.
 Memory: what one env allocates (world, actors, lane table, caches), from ``tracemalloc``.
 (a)-(c) run fresh 40 s episodes (highway-v0's duration), so every simulator is timed on the
@@ -26,23 +26,34 @@ import numpy as np
 from plantrl.envs.actors import Kind
 from plantrl.envs.env import PlanTDrivingEnv
 from plantrl.envs.lanes import LaneTable
+from plantrl.envs.rule_actors import add_crossing, add_cut_in, add_emergency, add_stop_line
 from plantrl.envs.scenes import Scene, add_static, locate, scene_highway_v0, scene_two_way
 from plantrl.envs.scripted import route_plan
 from plantrl.envs.world import World
 
 
 def scene40(rng: np.random.Generator) -> Scene:
-    """Scene (c): a 400 m two-way road, oncoming traffic, parked cars and a construction
-    site, topped up with parked cars to exactly 40 actors (the ego included)."""
-    scene = scene_two_way(rng, length=400.0, oncoming_density=4.0, parked=8, duration_s=60.0)
+    """Scene (c): a 400 m two-way road with oncoming traffic, parked cars and a construction
+    site, plus the rule-bearing actors (a traffic light, a pedestrian crossing, a car that
+    cuts in, an emergency vehicle from behind), topped up with parked cars to exactly 40
+    actors (the ego included)."""
+    scene = scene_two_way(rng, length=400.0, oncoming_density=4.0, parked=6, duration_s=60.0)
     table = LaneTable.from_network(scene.network)
+    actors, spec, route = scene.actors, scene.rules, scene.route_lanes
+    light_lane, light_s = locate(table, route, 250.0)
+    add_stop_line(actors, table, spec, light_lane, s=light_s, kind="light")
+    ped_lane, ped_s = locate(table, route, 200.0)
+    add_crossing(actors, table, spec, ped_lane, ped_s, cross_m=11.0, trigger_m=30.0)
+    cut_lane, cut_s = locate(table, route, 60.0)
+    add_cut_in(actors, table, spec, cut_lane, cut_s, trigger_m=20.0)
+    add_emergency(actors, table, route[0], 1.0, speed=12.0, target_speed=20.0)
     s = 30.0
-    while len(scene.actors) < 40:
-        lane, s_local = locate(table, scene.route_lanes, s)
-        add_static(scene.actors, table, Kind.PARKED_CAR, lane, s_local, lateral=-3.2, tag="parked")
+    while len(actors) < 40:
+        lane, s_local = locate(table, route, s)
+        add_static(actors, table, Kind.PARKED_CAR, lane, s_local, lateral=-3.2, tag="parked")
         s += 9.0
-    if len(scene.actors) > 40:
-        raise RuntimeError(f"scene (c) drew {len(scene.actors)} actors, more than 40")
+    if len(actors) > 40:
+        raise RuntimeError(f"scene (c) drew {len(actors)} actors, more than 40")
     return scene
 
 

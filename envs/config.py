@@ -34,7 +34,7 @@ class EnvConfig:
     render_view_m: float = 80.0  # metres across the rendered view
 
     def __post_init__(self) -> None:
-        from plantrl.envs.scenes import SCENES
+        from plantrl.envs.catalog import SCENES
 
         if self.scene not in SCENES:
             raise ConfigError(f"EnvConfig.scene: unknown scene {self.scene!r}; known: {sorted(SCENES)}")

@@ -22,35 +22,59 @@ def _png_bytes(image: np.ndarray) -> bytes:
     return buf.getvalue()
 
 
-def render_scene(config: dict[str, Any], seed: int, out: Path) -> Path:
-    env = PlanTDrivingEnv(config, render_mode="rgb_array")
-    env.reset(seed=seed)
-    image = env.render()
-    assert image is not None
-    return atomic.write_bytes(out, _png_bytes(image))
+def _gif_bytes(frames: list[Image.Image], frame_s: float) -> bytes:
+    buf = io.BytesIO()
+    frames[0].save(
+        buf, format="GIF", save_all=True, append_images=frames[1:], duration=int(frame_s * 1000), loop=0
+    )
+    return buf.getvalue()
 
 
-def drive_scripted(config: dict[str, Any], seed: int, speed: float, out_dir: Path, gif: bool = True) -> dict:
-    """Drive until the episode ends; write events.json, summary.md, final.png (and episode.gif)."""
+def run_scripted(
+    env: PlanTDrivingEnv, speed: float, frame_every: int = 0
+) -> tuple[list[dict], list[Image.Image]]:
+    """Drive the env (already reset) with the scripted plan until the episode ends; returns
+    each decision's events and, every ``frame_every`` decisions, a half-size frame."""
     if not np.isfinite(speed) or speed < 0:
         raise ValueError(f"speed must be a finite number >= 0, got {speed}")
-    env = PlanTDrivingEnv(config, render_mode="rgb_array")
-    env.reset(seed=seed)
     frames: list[Image.Image] = []
-    steps = []
+    steps: list[dict] = []
     total = int(np.ceil((env.cfg.duration_s or env.scene.duration_s) / 0.25)) if env.scene else None
     with tqdm(total=total, desc="drive", unit="decision", leave=False) as bar:
         while True:
             assert env.world is not None
             _, _, terminated, truncated, info = env.step(route_plan(env.world, speed).to_action())
             steps.append(info["events"])
-            if gif and len(steps) % 2 == 0:
+            if frame_every and len(steps) % frame_every == 0:
                 image = env.render()
                 assert image is not None
                 frames.append(Image.fromarray(image).resize((image.shape[1] // 2, image.shape[0] // 2)))
             bar.update(1)
             if terminated or truncated:
-                break
+                return steps, frames
+
+
+def render_scene(
+    config: dict[str, Any], seed: int, out: Path, gif: Path | None = None, speed: float = 8.0
+) -> list[Path]:
+    """The scene's first frame as a PNG; with ``gif``, also an animated GIF of an episode
+    driven by the scripted plan."""
+    env = PlanTDrivingEnv(config, render_mode="rgb_array")
+    env.reset(seed=seed)
+    image = env.render()
+    assert image is not None
+    written = [atomic.write_bytes(out, _png_bytes(image))]
+    if gif is not None:
+        _, frames = run_scripted(env, speed, frame_every=2)
+        written.append(atomic.write_bytes(gif, _gif_bytes(frames, 0.5)))
+    return written
+
+
+def drive_scripted(config: dict[str, Any], seed: int, speed: float, out_dir: Path, gif: bool = True) -> dict:
+    """Drive until the episode ends; write events.json, summary.md, final.png (and episode.gif)."""
+    env = PlanTDrivingEnv(config, render_mode="rgb_array")
+    env.reset(seed=seed)
+    steps, frames = run_scripted(env, speed, frame_every=2 if gif else 0)
     last = steps[-1]
     collisions = [c for s in steps for c in s["collisions"]]
     post_crash = [p for s in steps for p in s["post_crash_stops"]]
@@ -67,6 +91,10 @@ def drive_scripted(config: dict[str, Any], seed: int, speed: float, out_dir: Pat
         "collision_classes": sorted({c["other_kind"] for c in collisions}),
         "post_crash_stop_m": [round(p["distance_m"], 2) for p in post_crash],
         "outside_lanes_pct": round(last["outside_lanes_pct"], 2),
+        "red_lights": sum(len(s["red_lights"]) for s in steps),
+        "stop_signs": sum(len(s["stop_signs"]) for s in steps),
+        "failed_to_yield": sum(len(s["failed_to_yield"]) for s in steps),
+        "scenario_timeouts": sum(len(s["scenario_timeouts"]) for s in steps),
         "ended_by": next(
             (k for k in ("completed", "route_deviation", "blocked", "timeout") if last[k]), "duration"
         ),
@@ -77,9 +105,7 @@ def drive_scripted(config: dict[str, Any], seed: int, speed: float, out_dir: Pat
     assert final is not None
     atomic.write_bytes(out_dir / "final.png", _png_bytes(final))
     if gif and frames:
-        buf = io.BytesIO()
-        frames[0].save(buf, format="GIF", save_all=True, append_images=frames[1:], duration=500, loop=0)
-        atomic.write_bytes(out_dir / "episode.gif", buf.getvalue())
+        atomic.write_bytes(out_dir / "episode.gif", _gif_bytes(frames, 0.5))
     lines = [
         "# Scripted drive",
         "",

@@ -19,12 +19,13 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from plantrl.envs.catalog import SCENES
 from plantrl.envs.config import EnvConfig
 from plantrl.envs.events import StepEvents
 from plantrl.envs.observation import observation_space, observe
 from plantrl.envs.plan import ACTION_BOUND, ACTION_SIZE, Plan, PlanExecutor
 from plantrl.envs.route import Route
-from plantrl.envs.scenes import SCENES, Scene
+from plantrl.envs.scenes import Scene
 from plantrl.envs.world import SIM_DT, World
 
 DECISION_DT = 0.25  # s: the policy decides at 4 Hz, the waypoint spacing
@@ -81,7 +82,9 @@ class PlanTDrivingEnv(gym.Env):
             bypass=scene.bypass,
         )
         self.scene = scene
-        self.world = World(scene.network, scene.actors, route, self.cfg.world)
+        self.world = World(
+            scene.network, scene.actors, route, self.cfg.world, rules=scene.rules, rng=self.np_random
+        )
         self.executor.reset()
         self.last_plan = None
         self.last_collision_t = None

@@ -82,6 +82,10 @@ class StepEvents:
     post_crash_driving_m: float = 0.0  # driven this step while not yet stopped after a crash
     off_route_m: float = 0.0
     outside_lanes_pct: float = 0.0
+    red_lights: list[dict] = field(default_factory=list)  # {"t", "line"}
+    stop_signs: list[dict] = field(default_factory=list)  # {"t", "line"}
+    failed_to_yield: list[dict] = field(default_factory=list)  # {"t", "emergency_id"}
+    scenario_timeouts: list[dict] = field(default_factory=list)  # {"t", "zone"}
     route_deviation: bool = False
     blocked: bool = False
     timeout: bool = False

@@ -89,6 +89,7 @@ def visible_rows(world: World) -> np.ndarray:
     ok = a.alive.copy()
     ok &= a.cls != ObjectClass.LAYOUT
     ok &= a.behaviour != Behaviour.EGO
+    ok &= (a.behaviour != Behaviour.SIGNAL) | world.signal_visible()
     static = a.cls == ObjectClass.STATIC
     ok &= ~static | (a.speed == 0)
     pedestrian = a.cls == ObjectClass.PEDESTRIAN

@@ -22,7 +22,11 @@ KIND_COLOUR = {
     Kind.CONE: "#ff7f0e",
     Kind.WARNING_SIGN: "#ffd700",
     Kind.FENCE: "#8c564b",
+    Kind.PEDESTRIAN: "#17becf",
+    Kind.EMERGENCY_CAR: "#ff00ff",
+    Kind.STOP_SIGN: "#b00000",
 }
+LIGHT_COLOUR = {0: "#2ca02c", 1: "#ffbf00", 2: "#d62728"}  # rules.Light: green, yellow, red
 WRECK_COLOUR = "#000000"
 
 
@@ -69,8 +73,19 @@ def draw_world(
         )
     a = world.actors
     corners = a.corners()
+    light_of_row = {}
+    if world.rules is not None:
+        light_of_row = {
+            int(r): int(s) for r, s in zip(world.rules.line_rows, world.rules.lights, strict=True)
+        }
     for row in np.flatnonzero(a.alive):
-        colour = WRECK_COLOUR if a.behaviour[row] == Behaviour.WRECK else KIND_COLOUR[Kind(int(a.kind[row]))]
+        kind = Kind(int(a.kind[row]))
+        if a.behaviour[row] == Behaviour.WRECK:
+            colour = WRECK_COLOUR
+        elif kind == Kind.TRAFFIC_LIGHT:
+            colour = LIGHT_COLOUR[light_of_row.get(int(row), 2)]
+        else:
+            colour = KIND_COLOUR[kind]
         alpha = 0.9 if attention is None else 0.25 + 0.75 * float(attention[row])
         ax.add_patch(
             Polygon(

@@ -13,7 +13,7 @@ further right.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -22,6 +22,7 @@ from highway_env.road.road import LaneIndex, RoadNetwork
 
 from plantrl.envs.actors import KIND_SIZE, Actors, Behaviour, Kind
 from plantrl.envs.lanes import LaneTable
+from plantrl.envs.rules import RuleSpec
 from plantrl.envs.traffic import initial_timer
 
 LANE_WIDTH = 4.0  # highway-env's AbstractLane.DEFAULT_WIDTH
@@ -38,6 +39,7 @@ class Scene:
     duration_s: float
     bypass: list[tuple[float, float]] = field(default_factory=list)
     name: str = "scene"
+    rules: RuleSpec = field(default_factory=RuleSpec)
 
     @property
     def lanes(self) -> LaneTable:
@@ -49,6 +51,52 @@ def kmh(v: float) -> float:
 
 
 # ---------------------------------------------------------------------------- roads
+def segment_lane(
+    pose: tuple[float, float, float],
+    seg: Segment,
+    offset: float,
+    lines: tuple[int, int],
+    speed_limit: float,
+    width: float = LANE_WIDTH,
+) -> StraightLane | CircularLane:
+    """The lane ``offset`` metres left of a reference line that starts at ``pose`` and runs
+    along ``seg``."""
+    x, y, h = pose
+    if seg[0] == "straight":
+        length = float(seg[1])
+        start = np.array([x - offset * np.sin(h), y + offset * np.cos(h)])
+        end = start + length * np.array([np.cos(h), np.sin(h)])
+        return StraightLane(start, end, width=width, line_types=lines, speed_limit=speed_limit)
+    if seg[0] != "arc":
+        raise ValueError(f"unknown road segment {seg!r}")
+    radius, angle = float(seg[1]), float(seg[2])
+    if angle > 0:  # left turn: centre on the left, phase grows (highway-env's "clockwise")
+        centre = np.array([x - radius * np.sin(h), y + radius * np.cos(h)])
+        phase0 = h - np.pi / 2
+        return CircularLane(
+            centre,
+            radius - offset,
+            phase0,
+            phase0 + angle,
+            clockwise=True,
+            width=width,
+            line_types=lines,
+            speed_limit=speed_limit,
+        )
+    centre = np.array([x + radius * np.sin(h), y - radius * np.cos(h)])
+    phase0 = h + np.pi / 2
+    return CircularLane(
+        centre,
+        radius + offset,
+        phase0,
+        phase0 + angle,
+        clockwise=False,
+        width=width,
+        line_types=lines,
+        speed_limit=speed_limit,
+    )
+
+
 def _add_direction(
     net: RoadNetwork,
     prefix: str,
@@ -61,56 +109,17 @@ def _add_direction(
 ) -> list[str]:
     """Add one direction of travel; returns its node names. Lane k's centre lies
     ``(k + 0.5) * width`` right of the reference line that starts at ``pose``."""
-    x, y, h = pose
     nodes = [f"{prefix}0"]
     for seg_i, seg in enumerate(segments):
         a, b = nodes[-1], f"{prefix}{seg_i + 1}"
         nodes.append(b)
+        if seg[0] == "arc" and float(seg[1]) <= (n_lanes + 1) * width:
+            raise ValueError(f"arc radius {seg[1]} m is too tight for {n_lanes} lanes")
         for k in range(n_lanes):
-            offset = -(k + 0.5) * width  # lateral, left positive
             left = centre_line if k == 0 else LineType.STRIPED
             right = LineType.CONTINUOUS_LINE if k == n_lanes - 1 else LineType.NONE
-            lines = (left, right)
-            if seg[0] == "straight":
-                length = float(seg[1])
-                n_x, n_y = -np.sin(h), np.cos(h)
-                start = np.array([x + offset * n_x, y + offset * n_y])
-                end = start + length * np.array([np.cos(h), np.sin(h)])
-                lane = StraightLane(start, end, width=width, line_types=lines, speed_limit=speed_limit)
-            elif seg[0] == "arc":
-                radius, angle = float(seg[1]), float(seg[2])
-                if radius <= (n_lanes + 1) * width:
-                    raise ValueError(f"arc radius {radius} m is too tight for {n_lanes} lanes")
-                if angle > 0:  # left turn: centre on the left, phase grows (highway-env "clockwise")
-                    centre = np.array([x - radius * np.sin(h), y + radius * np.cos(h)])
-                    phase0 = h - np.pi / 2
-                    lane = CircularLane(
-                        centre,
-                        radius - offset,
-                        phase0,
-                        phase0 + angle,
-                        clockwise=True,
-                        width=width,
-                        line_types=lines,
-                        speed_limit=speed_limit,
-                    )
-                else:
-                    centre = np.array([x + radius * np.sin(h), y - radius * np.cos(h)])
-                    phase0 = h + np.pi / 2
-                    lane = CircularLane(
-                        centre,
-                        radius + offset,
-                        phase0,
-                        phase0 + angle,
-                        clockwise=False,
-                        width=width,
-                        line_types=lines,
-                        speed_limit=speed_limit,
-                    )
-            else:
-                raise ValueError(f"unknown road segment {seg!r}")
-            net.add_lane(a, b, lane)
-        x, y, h = _advance((x, y, h), seg)
+            net.add_lane(a, b, segment_lane(pose, seg, -(k + 0.5) * width, (left, right), speed_limit, width))
+        pose = _advance(pose, seg)
     return nodes
 
 
@@ -428,10 +437,3 @@ def scene_highway_v0(
         40.0,
         name="highway_v0",
     )
-
-
-SCENES: dict[str, Callable[..., Scene]] = {
-    "two_way": scene_two_way,
-    "multi_lane": scene_multi_lane,
-    "highway_v0": scene_highway_v0,
-}

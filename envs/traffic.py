@@ -80,7 +80,8 @@ class Candidates:
     s: np.ndarray  # (M, L)
     r: np.ndarray  # (M, L)
 
-    speed_limit: np.ndarray  # (M,) limit of each candidate's current lane
+    speed_limit: np.ndarray  # (M,) limit of each candidate's current lane (inf: exempt)
+    width: np.ndarray  # (M,)
 
     def __post_init__(self) -> None:
         # per-candidate pieces of IDM that do not depend on the calling vehicle
@@ -147,12 +148,18 @@ def lane_coordinates(cand: Candidates, lanes: LaneTable, connected: ConnectedLan
 
 
 def neighbours(
-    cand: Candidates, coord: np.ndarray, who: np.ndarray, lane: np.ndarray
+    cand: Candidates,
+    coord: np.ndarray,
+    who: np.ndarray,
+    lane: np.ndarray,
+    narrow: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """highway-env's ``Road.neighbour_vehicles`` for each query (candidate ``who[q]``, lane ``lane[q]``).
 
     ``coord`` is ``lane_coordinates``. Returns candidate indices of the front and rear
-    neighbour, -1 where there is none.
+    neighbour, -1 where there is none. Queries flagged ``narrow`` (an emergency vehicle
+    squeezing past traffic that makes way; not in highway-env) ignore candidates whose body
+    does not overlap theirs sideways, with 0.3 m to spare.
     """
     q = who.shape[0]
     if q == 0 or coord.shape[0] == 0:
@@ -160,6 +167,12 @@ def neighbours(
     c = coord[:, lane].T  # (Q, M) copy
     rows = np.arange(q)
     c[rows, who] = np.nan  # a vehicle is not its own neighbour
+    if narrow is not None and narrow.any():
+        k = np.flatnonzero(narrow)
+        r_other = cand.r[:, lane[k]].T  # (K, M)
+        r_self = cand.r[who[k], lane[k]][:, None]
+        clear = np.abs(r_other - r_self) > (cand.width[None, :] + cand.width[who[k]][:, None]) / 2 + 0.3
+        c[k] = np.where(clear, np.nan, c[k])
     s_self = cand.s[who, lane][:, None]
     with np.errstate(invalid="ignore"):
         front_s = np.where(c >= s_self, c, np.inf)
@@ -216,11 +229,17 @@ def decide(
     timer: np.ndarray,
     delta: np.ndarray,
     lane_change: np.ndarray,
+    lat_offset: np.ndarray | None = None,
+    acc_cap: np.ndarray | None = None,
+    narrow: np.ndarray | None = None,
 ) -> TrafficDecision:
     """One ``IDMVehicle.act`` for every IDM vehicle at once.
 
     ``idm`` are candidate indices of the IDM vehicles; the other arrays are per IDM vehicle.
     ``target_lane`` must already have been advanced past lane ends (``follow_road``).
+    Beyond highway-env, for the rule-bearing actors (``envs/rules.py``): ``lat_offset`` (m,
+    left of the lane centre) shifts the lateral controller's target, ``acc_cap`` bounds the
+    acceleration (stopping at lines), and ``narrow`` marks emergency vehicles squeezing past.
     """
     target_before = target_lane
     target_lane = target_lane.copy()
@@ -231,7 +250,7 @@ def decide(
     coord = lane_coordinates(cand, lanes, connected)
 
     # IDM on the current lane; MOBIL reuses it as the vehicle's "acceleration if it stays".
-    front, rear = neighbours(cand, coord, idm, lane)
+    front, rear = neighbours(cand, coord, idm, lane, narrow)
     acc_here = idm_acceleration(cand, lanes, idm, front, delta)
 
     # --- MOBIL, for vehicles not already changing lane, at the decision tick.
@@ -285,7 +304,7 @@ def decide(
     s_t = cand.s[idm, target_lane]
     r_t = cand.r[idm, target_lane]
     future_heading = lanes.heading_at(target_lane, s_t + speed * TAU_PURSUIT)
-    lateral_speed = -KP_LATERAL * r_t
+    lateral_speed = -KP_LATERAL * (r_t if lat_offset is None else r_t - lat_offset)
     heading_cmd = np.arcsin(clip(lateral_speed / not_zero(speed), -1, 1))
     heading_ref = future_heading + clip(heading_cmd, -np.pi / 4, np.pi / 4)
     heading_rate = KP_HEADING * wrap_to_pi(heading_ref - cand.heading[idm])
@@ -300,6 +319,8 @@ def decide(
         acc_t = idm_acceleration(cand, lanes, idm[moving], front_t, delta[moving])
         acc = acc.copy()
         acc[moving] = np.minimum(acc[moving], acc_t)
+    if acc_cap is not None:
+        acc = np.minimum(acc, acc_cap)
     acc = clip(acc, -ACC_MAX, ACC_MAX)
     return TrafficDecision(steering, acc, target_lane, timer)
 

@@ -17,7 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from highway_env.road.road import RoadNetwork
+from highway_env.road.road import LaneIndex, RoadNetwork
 
 from plantrl.envs.actors import Actors, Behaviour, Kind, ObjectClass
 from plantrl.envs.contact import candidate_pairs, find_contacts, remove_inward_speed
@@ -25,15 +25,13 @@ from plantrl.envs.controllers import Control, EgoModelConfig, ego_step
 from plantrl.envs.events import EventConfig, EventTracker, StepEvents, route_timeout_s
 from plantrl.envs.lanes import LaneTable
 from plantrl.envs.route import Route
+from plantrl.envs.rules import Rules, RuleSpec
 from plantrl.envs.traffic import Candidates, ConnectedLanes, decide, integrate
 
 SIM_DT = 0.05  # s, 20 Hz
 # plain ints: comparing arrays against IntEnum members goes through enum machinery each time
-_EGO, _IDM, _STILL, _WRECK = (
-    int(Behaviour.EGO),
-    int(Behaviour.IDM),
-    int(Behaviour.STILL),
-    int(Behaviour.WRECK),
+_EGO, _IDM, _STILL, _WRECK, _WALKER = (
+    int(b) for b in (Behaviour.EGO, Behaviour.IDM, Behaviour.STILL, Behaviour.WRECK, Behaviour.WALKER)
 )
 _LAYOUT = int(ObjectClass.LAYOUT)
 FOLLOW_ROAD_MARGIN = 2.5  # highway-env switches lanes VEHICLE_LENGTH / 2 before the end
@@ -54,8 +52,9 @@ class WorldConfig:
 
 @dataclass
 class _Rows:
-    alive: np.ndarray
+    alive: np.ndarray  # alive bodies (signals excluded): what contact considers
     idm: np.ndarray
+    walker: np.ndarray
     wreck: np.ndarray
     traffic_and_wrecks: np.ndarray
     candidates: np.ndarray  # rows traffic reacts to: alive, not layout
@@ -66,18 +65,20 @@ class _Rows:
     def of(cls, a: Actors) -> _Rows:
         idm = np.flatnonzero(a.alive & (a.behaviour == _IDM))
         wreck = np.flatnonzero(a.alive & (a.behaviour == _WRECK))
-        candidates = np.flatnonzero(a.alive & (a.cls != _LAYOUT))
+        walker = np.flatnonzero(a.alive & (a.behaviour == _WALKER))
+        candidates = np.flatnonzero(a.alive & a.solid & (a.cls != _LAYOUT))
         slot = np.full(len(a), -1)
         slot[candidates] = np.arange(candidates.size)
         b = a.behaviour[candidates]
         return cls(
-            np.flatnonzero(a.alive),
-            idm,
-            wreck,
-            np.concatenate([idm, wreck]),
-            candidates,
-            (b == _IDM) | (b == _EGO),
-            slot[idm],
+            alive=np.flatnonzero(a.alive & a.solid),
+            idm=idm,
+            walker=walker,
+            wreck=wreck,
+            traffic_and_wrecks=np.concatenate([idm, wreck]),
+            candidates=candidates,
+            candidate_is_vehicle=(b == _IDM) | (b == _EGO),
+            idm_slot=slot[idm],
         )
 
 
@@ -90,6 +91,8 @@ class World:
         actors: Actors,
         route: Route | None = None,
         cfg: WorldConfig | None = None,
+        rules: RuleSpec | None = None,
+        rng: np.random.Generator | None = None,
     ) -> None:
         self.cfg = cfg or WorldConfig()
         self.network = network
@@ -114,6 +117,9 @@ class World:
         self._route_hint = 0
         self._rows_key = b""
         self._rows_cache: _Rows | None = None
+        self._ego_route_key: tuple[float, float, int] | None = None
+        self._ego_route_value = (0, 0.0, 0.0)
+        self.rng = rng if rng is not None else np.random.default_rng(0)
         if route is not None:
             timeout = route_timeout_s(self.cfg.events, route.s, route.speed_limit)
             self.tracker = EventTracker(self.cfg.events, route.length, timeout)
@@ -122,6 +128,11 @@ class World:
             self._bypass_lanes = self._adjacent_lanes(route.lanes)
             if self.ego is not None:
                 self._route_hint, _, _ = route.project(actors.position[self.ego], 0, window=10**9)
+        # rule-bearing actors last: they measure trigger distances along the ego's route
+        has_emergency = bool(np.any(actors.kind == Kind.EMERGENCY_CAR))
+        if rules is None and has_emergency:
+            rules = RuleSpec()
+        self.rules = Rules(rules, self) if rules is not None and (has_emergency or not rules.empty) else None
 
     # ------------------------------------------------------------------ geometry
     def _update_coordinates(self, rows: np.ndarray, with_lanes: bool) -> None:
@@ -153,6 +164,8 @@ class World:
         """Advance one 20 Hz step. ``control`` drives the ego (ignored without one)."""
         a = self.actors
         dt = SIM_DT
+        if self.rules is not None:
+            self.rules.before_traffic(self, dt)
         rows = self._rows()
         if rows.idm.size and self._follow_road(rows.idm):
             rows = self._rows()
@@ -168,11 +181,17 @@ class World:
                 speed=a.speed[cand_rows],
                 is_vehicle=rows.candidate_is_vehicle,
                 lane=a.lane[cand_rows],
-                target_speed=a.target_speed[cand_rows],
+                target_speed=a.target_speed[cand_rows] * a.speed_factor[cand_rows],
                 s=self._s[cand_rows],
                 r=self._r[cand_rows],
-                speed_limit=self.lanes.speed_limit[a.lane[cand_rows]],
+                speed_limit=np.where(
+                    a.exempt_limit[cand_rows], np.inf, self.lanes.speed_limit[a.lane[cand_rows]]
+                ),
+                width=a.width[cand_rows],
             )
+            cap = offset = narrow = None
+            if self.rules is not None:
+                cap, offset, narrow = self.rules.traffic_limits(self, idm_rows)
             decision = decide(
                 cand,
                 self.lanes,
@@ -182,6 +201,9 @@ class World:
                 a.timer[idm_rows],
                 a.delta[idm_rows],
                 a.lane_change[idm_rows],
+                lat_offset=offset,
+                acc_cap=cap,
+                narrow=narrow,
             )
             a.target_lane[idm_rows] = decision.target_lane
             a.timer[idm_rows] = decision.timer
@@ -191,11 +213,18 @@ class World:
         moved = rows.traffic_and_wrecks
         if moved.size:
             steer = np.concatenate([steering, np.zeros(wreck_rows.size)])
+            # unlike highway-env, traffic never reverses: IDM braking hard at a standstill would
+            # otherwise back cars up, and highway-env's lateral controller is unstable backwards
+            acceleration = np.maximum(acceleration, -np.maximum(a.speed[idm_rows], 0.0) / dt)
             acc = np.concatenate([acceleration, -a.speed[wreck_rows]])  # highway-env's crash brake
             a.steering[moved], a.acceleration[moved] = steer, acc
             pos, head, speed = integrate(a.position[moved], a.heading[moved], a.speed[moved], steer, acc, dt)
             a.position[moved], a.heading[moved], a.speed[moved] = pos, head, speed
             a.timer[idm_rows] += dt
+        if rows.walker.size:
+            assert self.rules is not None, "walkers belong to a RuleSpec crossing"
+            self.rules.walk(self, rows.walker, dt)
+            moved = np.concatenate([moved, rows.walker])
         ego_moved = 0.0
         if self.ego is not None and control is not None:
             e = self.ego
@@ -214,6 +243,8 @@ class World:
         self._despawn()
         if self.ego is not None and events is not None:
             self._ego_events(events, ego_moved, contacts)
+            if self.rules is not None:
+                self.rules.ego_events(self, events)
 
     def _rows(self) -> _Rows:
         """Row groups by behaviour; recomputed only when an actor changes behaviour or leaves."""
@@ -236,6 +267,11 @@ class World:
             return False
         left = False
         for row in rows[near_end]:
+            chosen = int(a.next_lane[row])
+            if chosen >= 0 and chosen in self.lanes.successors[a.target_lane[row]]:
+                a.target_lane[row] = chosen  # a turn picked at a junction (envs/rules.py)
+                a.next_lane[row] = -1
+                continue
             current = self.lanes.index[a.target_lane[row]]
             nxt = self.network.next_lane(current, route=None, position=a.position[row])
             if nxt == current:
@@ -262,11 +298,15 @@ class World:
                 break
             for i, j, normal, depth in zip(found.a, found.b, found.normal, found.depth, strict=True):
                 self._resolve_pair(int(i), int(j), normal, float(depth), ego_hits)
-            pairs = (found.a, found.b)
+            # re-check only the ego's contacts: other overlaps left settle over the next ticks
+            with_ego = (found.a == self.ego) | (found.b == self.ego)
+            if not with_ego.any():
+                break
+            pairs = (found.a[with_ego], found.b[with_ego])
         return ego_hits
 
     def _movable(self, row: int) -> bool:
-        return bool(self.actors.behaviour[row] != Behaviour.STILL)
+        return bool(self.actors.behaviour[row] != _STILL)
 
     def _resolve_pair(
         self,
@@ -298,18 +338,45 @@ class World:
             a.speed[e] = remove_inward_speed(float(a.speed[e]), float(a.heading[e]) + slip, out_normal)
             self._wreck(other)
         else:
-            if Behaviour.IDM in (a.behaviour[i], a.behaviour[j]):
+            if _IDM in (a.behaviour[i], a.behaviour[j]):
                 self.traffic_collisions += 1
             self._wreck(i)
             self._wreck(j)
+
+    def spawn_car(self, lane: LaneIndex, s: float, speed: float) -> int:
+        """Add an IDM car during the episode (traffic spawners); returns its row."""
+        from plantrl.envs.scenes import add_car
+
+        row = add_car(
+            self.actors,
+            self.lanes,
+            lane,
+            s,
+            speed,
+            target_speed=speed,
+            delta=float(self.rng.uniform(3.5, 4.5)),
+        )
+        self._s = np.vstack([self._s, np.zeros((1, self.lanes.n))])
+        self._r = np.vstack([self._r, np.zeros((1, self.lanes.n))])
+        self._update_coordinates(np.array([row]), with_lanes=True)
+        return row
+
+    def signal_visible(self) -> np.ndarray:
+        """Per actor: a signal (light, stop sign) the planner sees now (envs/rules.py)."""
+        out = np.zeros(len(self.actors), dtype=bool)
+        if self.rules is not None and self.rules.line_rows.size:
+            vis = self.rules.signal_visible(self)
+            rows = self.rules.line_rows
+            out[rows[(rows >= 0) & vis]] = True
+        return out
 
     def _wreck(self, row: int) -> None:
         """A hit actor stops (speed decays as highway-env's crashed vehicles do) and is removed
         ``despawn_s`` later. Layout (fences) and the ego never become wrecks."""
         a = self.actors
-        if row == self.ego or a.cls[row] == ObjectClass.LAYOUT or a.behaviour[row] == Behaviour.WRECK:
+        if row == self.ego or a.cls[row] == _LAYOUT or a.behaviour[row] == _WRECK:
             return
-        a.behaviour[row] = Behaviour.WRECK
+        a.behaviour[row] = _WRECK
         a.wreck_since[row] = self.t
 
     def _despawn(self) -> None:
@@ -326,7 +393,7 @@ class World:
         table = self.lanes
         in_reach = (s >= -FOLLOW_ROAD_MARGIN) & (s <= table.length + FOLLOW_ROAD_MARGIN)
         inside = in_reach & (np.abs(r) <= table.width / 2 + OUT_OF_LANE_MARGIN)
-        _, route_s, dist = self.route.project(self.actors.position[e], self._route_hint)
+        _, route_s, dist = self.ego_route()
         allowed = self._allowed_lanes
         if self.route.in_bypass(route_s):
             allowed = allowed | self._bypass_lanes
@@ -342,7 +409,7 @@ class World:
         assert self.ego is not None and self.route is not None and self.tracker is not None
         a = self.actors
         e = self.ego
-        idx, route_s, dist = self.route.project(a.position[e], self._route_hint)
+        idx, route_s, dist = self.ego_route()
         self._route_hint = idx
         on_route, _ = self.ego_lane_status()
         contacts = [
@@ -360,9 +427,18 @@ class World:
             events, self.t, SIM_DT, float(a.speed[e]), moved_m, route_s, dist, on_route, contacts
         )
 
+    def ego_route(self) -> tuple[int, float, float]:
+        """(centreline index, arc length, distance) of the ego's projection on its route;
+        cached for as long as the ego stays where it is."""
+        assert self.ego is not None and self.route is not None
+        pos = self.actors.position[self.ego]
+        key = (float(pos[0]), float(pos[1]), self._route_hint)
+        if key != self._ego_route_key:
+            self._ego_route_value = self.route.project(pos, self._route_hint)
+            self._ego_route_key = key
+        return self._ego_route_value
+
     @property
     def route_s(self) -> float:
         """Arc length of the ego's current projection on its route."""
-        assert self.ego is not None and self.route is not None
-        _, s, _ = self.route.project(self.actors.position[self.ego], self._route_hint)
-        return s
+        return self.ego_route()[1]

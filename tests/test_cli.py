@@ -18,6 +18,26 @@ def test_render_writes_a_png(tmp_path: Path) -> None:
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_render_writes_an_episode_gif(tmp_path: Path) -> None:
+    gif = tmp_path / "junction.gif"
+    args = [
+        "render",
+        "--scene",
+        "junction",
+        "--scene-kwargs",
+        '{"duration_s": 4}',
+        "--out",
+        str(tmp_path / "j.png"),
+        "--gif",
+        str(gif),
+    ]
+    assert main(args) == 0
+    from PIL import Image
+
+    with Image.open(gif) as image:
+        assert image.n_frames == 8  # 16 decisions, a frame every 2
+
+
 def test_drive_writes_summary_and_events(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     args = [
         "drive",
