@@ -25,8 +25,9 @@ class ConfigError(ValueError):
 
 @dataclass(frozen=True)
 class EnvConfig:
-    scene: str = "two_way"  # a key of plantrl.envs.scenes.SCENES
+    scene: str = "two_way"  # a key of plantrl.envs.catalog.SCENES
     scene_kwargs: dict[str, Any] = field(default_factory=dict)
+    scenario: str | None = None  # a scenario file or packaged family name; replaces ``scene``
     duration_s: float | None = None  # overrides the scene's own duration
     observation: ObservationConfig = field(default_factory=ObservationConfig)
     world: WorldConfig = field(default_factory=WorldConfig)

@@ -48,8 +48,13 @@ class PlanTDrivingEnv(gym.Env):
         self.render_mode = render_mode
         self.observation_space = observation_space(self.cfg.observation)
         self.action_space = spaces.Box(-ACTION_BOUND, ACTION_BOUND, (ACTION_SIZE,), np.float32)
-        # ``scene_factory(rng) -> Scene`` replaces the named scene (scenario files, tests)
+        # ``scene_factory(rng) -> Scene`` replaces the named scene (tests, suites)
         self._scene_factory = scene_factory
+        if scene_factory is None and self.cfg.scenario is not None:
+            from plantrl.envs.scenario import build, load
+
+            spec = load(self.cfg.scenario)  # validated once, built per seed
+            self._scene_factory = lambda rng: build(spec, rng)
         self.world: World | None = None
         self.scene: Scene | None = None
         self.executor = PlanExecutor()
@@ -65,6 +70,9 @@ class PlanTDrivingEnv(gym.Env):
             scene = self._scene_factory(self.np_random)
         else:
             scene = SCENES[self.cfg.scene](self.np_random, **self.cfg.scene_kwargs)
+        perturbation = (options or {}).get("perturbation")
+        if perturbation is not None:  # a plantrl.envs.perturb.Perturbation, applied to the scene
+            scene = perturbation(scene)
         self.load_scene(scene)
         obs, dropped = self._observe()
         return obs, {"objects_dropped": dropped, "scene": scene.name}

@@ -29,7 +29,13 @@ class Route:
     s: np.ndarray  # (P,) arc length at each point
     lane_of_point: np.ndarray  # (P,) lane row for each point
     speed_limit: np.ndarray  # (P,) m/s
-    bypass: list[tuple[float, float]] = field(default_factory=list)  # [s0, s1] zones
+    bypass: list[tuple[float, float]] = field(default_factory=list)  # [s0, s1], sequence coordinates
+    start_s: float = 0.0  # where on its first lane the route starts
+
+    def sequence_s(self, s: float) -> float:
+        """Route arc length ``s`` in lane-sequence coordinates: metres from the start of the
+        route's first lane, the coordinates scenes place things in."""
+        return s + self.start_s
 
     @classmethod
     def from_lanes(
@@ -71,6 +77,7 @@ class Route:
             lane_of_point=lane_of_point,
             speed_limit=table.speed_limit[lane_of_point],
             bypass=list(bypass or []),
+            start_s=start_s,
         )
 
     @property
@@ -115,4 +122,6 @@ class Route:
         return float(self.speed_limit[idx])
 
     def in_bypass(self, s: float) -> bool:
-        return any(a <= s <= b for a, b in self.bypass)
+        """Whether route arc length ``s`` lies in a bypass zone."""
+        seq = self.sequence_s(s)
+        return any(a <= seq <= b for a, b in self.bypass)

@@ -136,7 +136,8 @@ class CutIn:
 
 @dataclass
 class Zone:
-    """A scenario zone along the ego's route: entered at ``s0``, passed at ``s1``."""
+    """A scenario zone along the ego's route: entered at ``s0``, passed at ``s1`` (lane-sequence
+    coordinates: metres from the start of the route's first lane)."""
 
     s0: float
     s1: float
@@ -369,7 +370,9 @@ class Rules:
                 self.stopped_at_line.discard(row)
         held = set(self.grants.values())
         inside = np.flatnonzero(a.alive & self.is_connector[a.lane] & (a.behaviour != _SIGNAL))
-        held |= {int(a.lane[r]) for r in inside}
+        held |= {int(a.lane[r]) for r in inside if r != world.ego}
+        # traffic waits for an ego inside the junction; an emergency vehicle does not
+        ego_held = {int(a.lane[world.ego])} if world.ego is not None and world.ego in inside else set()
         # emergency vehicles near their line reserve their connector
         reserved: set[int] = set()
         waiting: list[tuple[float, int, int]] = []
@@ -388,7 +391,7 @@ class Rules:
         for _, row, line in sorted(waiting):
             conn = int(a.next_lane[row])
             is_ev = a.kind[row] == _EV
-            blockers = held | (set() if is_ev else reserved - {conn})
+            blockers = held if is_ev else held | ego_held | (reserved - {conn})
             if any(self._conflicting(conn, other) for other in blockers):
                 continue
             gap = self.line_s[line] - world._s[row, self.line_lane[line]]
@@ -440,13 +443,14 @@ class Rules:
                 if behind:
                     events.failed_to_yield.append({"t": t, "emergency_id": int(a.id[ev])})
                 self.yield_reported.add(ev)
+        seq_s = world.route.sequence_s(ego_s)
         for k, zone in enumerate(self.spec.zones):
             if self.zone_reported[k]:
                 continue
-            if self.zone_entered[k] is None and ego_s >= zone.s0:
+            if self.zone_entered[k] is None and seq_s >= zone.s0:
                 self.zone_entered[k] = t
             entered = self.zone_entered[k]
-            if ego_s >= zone.s1:
+            if seq_s >= zone.s1:
                 self.zone_reported[k] = True
             elif entered is not None and t - entered > zone.timeout_s:
                 events.scenario_timeouts.append({"t": t, "zone": zone.name})

@@ -37,7 +37,7 @@ class Scene:
     route_start_s: float
     route_end_s: float | None
     duration_s: float
-    bypass: list[tuple[float, float]] = field(default_factory=list)
+    bypass: list[tuple[float, float]] = field(default_factory=list)  # lane-sequence coordinates
     name: str = "scene"
     rules: RuleSpec = field(default_factory=RuleSpec)
 
@@ -279,23 +279,34 @@ def add_traffic_flow(
     density: float,
     speed: float,
     s_range: tuple[float, float],
-    keep_clear: tuple[float, float] | None = None,
+    keep_clear: tuple[float, float] | list[tuple[float, float]] | None = None,
     tag: str = "traffic",
 ) -> int:
     """Cars along a lane sequence at ``density`` cars per 100 m, gaps drawn from the
-    generator, speeds around ``speed``; none inside ``keep_clear`` (route arc length)."""
+    generator, speeds around ``speed``; none inside the ``keep_clear`` windows (arc length
+    along ``lanes``) and none where it would overlap an actor already placed."""
+    windows = [keep_clear] if isinstance(keep_clear, tuple) else list(keep_clear or [])
     s0, s1 = s_range
     s1 = min(s1, sequence_length(table, lanes))
     placed = 0
+    reach = 0.5 * float(np.hypot(*KIND_SIZE[Kind.CAR]))
     s = s0 + rng.uniform(0, 100.0 / max(density, 1e-6))
     while s < s1:
-        if keep_clear is None or not (keep_clear[0] <= s <= keep_clear[1]):
+        if not any(a <= s <= b for a, b in windows):
             lane, s_local = locate(table, lanes, s)
+            row = table.position_of[lane]
+            pos = table.position(np.array([row]), np.array([s_local]), np.array([0.0]))[0]
+            free = True
+            if len(actors):
+                gap = np.hypot(*(actors.position - pos).T)
+                free = not np.any(actors.solid & (gap < reach + 0.5 * np.hypot(actors.length, actors.width) + 0.5))
             v = speed * rng.uniform(0.85, 1.0)
-            add_car(actors, table, lane, s_local, v, target_speed=speed, delta=rng.uniform(3.5, 4.5), tag=tag)
-            placed += 1
-        gap = max(KIND_SIZE[Kind.CAR][0] + 10.0, rng.exponential(100.0 / max(density, 1e-6)))
-        s += gap
+            delta = rng.uniform(3.5, 4.5)
+            if free:
+                add_car(actors, table, lane, s_local, v, target_speed=speed, delta=delta, tag=tag)
+                placed += 1
+        gap_m = max(KIND_SIZE[Kind.CAR][0] + 10.0, rng.exponential(100.0 / max(density, 1e-6)))
+        s += gap_m
     return placed
 
 
