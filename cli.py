@@ -10,6 +10,8 @@ from pathlib import Path
 
 
 def _env_config(args: argparse.Namespace) -> dict:
+    if getattr(args, "scenario", None):
+        return {"scenario": args.scenario}
     cfg: dict = {"scene": args.scene}
     if args.scene_kwargs:
         try:
@@ -43,12 +45,28 @@ def cmd_drive(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_scenarios(args: argparse.Namespace) -> int:
+    from plantrl.envs import scenario_cli
+
+    if args.action == "list":
+        print(scenario_cli.list_text())
+    elif args.action == "show":
+        if not args.target:
+            raise SystemExit("plantrl scenarios show FILE: give a scenario file or family name")
+        print(scenario_cli.show_text(args.target, args.seed))
+    else:
+        if not args.target:
+            raise SystemExit("plantrl scenarios suite NAME --split SPLIT: give a suite name")
+        print(scenario_cli.suite_text(args.target, args.split))
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     if args.what != "world":
         raise SystemExit(f"unknown benchmark {args.what!r}; known: world")
     from plantrl.envs.benchmark import run
 
-    result = run(seconds=args.seconds, seed=args.seed)
+    result = run(seconds=args.seconds, seed=args.seed, episode_ticks=args.episode_ticks)
     if args.json:
         print(json.dumps(result))
     else:
@@ -71,6 +89,9 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--seed", type=int, default=0)
 
     p = sub.add_parser("render", help="draw a scene's first frame to a PNG (and an episode to a GIF)")
+    p.add_argument(
+        "scenario", nargs="?", default="", help="a scenario file or packaged family (else --scene)"
+    )
     scene_args(p)
     p.add_argument("--out", default="scene.png")
     p.add_argument(
@@ -85,10 +106,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-gif", action="store_true", help="skip the animated GIF")
     p.set_defaults(fn=cmd_drive)
 
+    p = sub.add_parser("scenarios", help="scenario families, files and suites")
+    p.add_argument("action", choices=["list", "show", "suite"])
+    p.add_argument("target", nargs="?", default="", help="a scenario file or family (show), a suite (suite)")
+    p.add_argument("--seed", type=int, default=0, help="the seed to resolve random elements with (show)")
+    p.add_argument("--split", default="test", help="train, val, test or probe (suite)")
+    p.set_defaults(fn=cmd_scenarios)
+
     p = sub.add_parser("bench", help="speed benchmarks")
     p.add_argument("what", choices=["world"])
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--seconds", type=float, default=3.0, help="wall time per measurement")
+    p.add_argument("--seconds", type=float, default=3.0, help="wall time per measurement (at least one episode)")
+    p.add_argument("--episode-ticks", type=int, default=800, help="ticks per timed episode (800 = 40 s)")
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(fn=cmd_bench)
     return parser

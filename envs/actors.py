@@ -108,7 +108,7 @@ class Actors:
     acceleration: np.ndarray = field(default_factory=lambda: np.zeros(0))
     # rule-bearing behaviour (envs/rules.py)
     solid: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))  # takes part in contact
-    lat_offset: np.ndarray = field(default_factory=lambda: np.zeros(0))  # m left of lane centre (making way)
+    lat_offset: np.ndarray = field(default_factory=lambda: np.zeros(0))  # m left of its lane's centre
     next_lane: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))  # chosen turn, -1 none
     speed_factor: np.ndarray = field(
         default_factory=lambda: np.zeros(0)

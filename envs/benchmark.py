@@ -60,21 +60,21 @@ def scene40(rng: np.random.Generator) -> Scene:
 EPISODE_TICKS = 800  # 40 s at 20 Hz: highway-v0's episode duration
 
 
-def _timed_episodes(make: Any, tick: Any, min_seconds: float) -> float:
+def _timed_episodes(make: Any, tick: Any, min_seconds: float, episode_ticks: int = EPISODE_TICKS) -> float:
     """Ticks per second over fresh 40 s episodes; building a scene is not timed, so every
     simulator is measured on the same stretch of simulated time."""
     ticks, elapsed = 0, 0.0
     while elapsed < min_seconds:
         state = make()
         start = time.perf_counter()
-        for _ in range(EPISODE_TICKS):
+        for _ in range(episode_ticks):
             tick(state)
         elapsed += time.perf_counter() - start
-        ticks += EPISODE_TICKS
+        ticks += episode_ticks
     return ticks / elapsed
 
 
-def highway_env_steps_per_s(seconds: float, seed: int = 0) -> float:
+def highway_env_steps_per_s(seconds: float, seed: int = 0, episode_ticks: int = EPISODE_TICKS) -> float:
     import gymnasium as gym
     import highway_env  # noqa: F401  (registers highway-v0)
 
@@ -93,12 +93,12 @@ def highway_env_steps_per_s(seconds: float, seed: int = 0) -> float:
         road.act()
         road.step(dt)
 
-    rate = _timed_episodes(make, tick, seconds)
+    rate = _timed_episodes(make, tick, seconds, episode_ticks)
     env.close()
     return rate
 
 
-def world_steps_per_s(scene_fn: Any, seconds: float, seed: int = 0) -> float:
+def world_steps_per_s(scene_fn: Any, seconds: float, seed: int = 0, episode_ticks: int = EPISODE_TICKS) -> float:
     from plantrl.envs.controllers import Control
 
     control = Control(0.0, 0.0, 1.0)  # an ego that stands: traffic does the work
@@ -111,10 +111,10 @@ def world_steps_per_s(scene_fn: Any, seconds: float, seed: int = 0) -> float:
         assert env.world is not None
         return env.world
 
-    return _timed_episodes(make, lambda world: world.tick(control), seconds)
+    return _timed_episodes(make, lambda world: world.tick(control), seconds, episode_ticks)
 
 
-def decisions_per_s(seconds: float, seed: int = 0) -> float:
+def decisions_per_s(seconds: float, seed: int = 0, episode_ticks: int = EPISODE_TICKS) -> float:
     """Full ``env.step`` decisions/s on scene (c) with the scripted route-following plan
     (tokens, plan execution and 5 ticks per decision; plan making included)."""
     decisions, elapsed = 0, 0.0
@@ -124,7 +124,7 @@ def decisions_per_s(seconds: float, seed: int = 0) -> float:
         env.reset(seed=episode)
         episode += 1
         start = time.perf_counter()
-        for _ in range(EPISODE_TICKS // 5):
+        for _ in range(max(episode_ticks // 5, 1)):
             world = env.world
             assert world is not None
             _, _, term, trunc, _ = env.step(route_plan(world, 8.0).to_action())
@@ -149,12 +149,12 @@ def env_memory_bytes(seed: int = 0) -> int:
     return after - before
 
 
-def run(seconds: float = 3.0, seed: int = 0) -> dict[str, Any]:
-    hw = highway_env_steps_per_s(seconds, seed)
-    ours = world_steps_per_s(lambda rng: scene_highway_v0(rng, ego_as_traffic=True), seconds, seed)
+def run(seconds: float = 3.0, seed: int = 0, episode_ticks: int = EPISODE_TICKS) -> dict[str, Any]:
+    hw = highway_env_steps_per_s(seconds, seed, episode_ticks)
+    ours = world_steps_per_s(lambda rng: scene_highway_v0(rng, ego_as_traffic=True), seconds, seed, episode_ticks)
     n40 = len(scene40(np.random.default_rng(seed)).actors)
-    s40 = world_steps_per_s(scene40, seconds, seed)
-    dps = decisions_per_s(seconds, seed)
+    s40 = world_steps_per_s(scene40, seconds, seed, episode_ticks)
+    dps = decisions_per_s(seconds, seed, episode_ticks)
     return {
         "highway_env_steps_per_s": round(hw, 1),
         "plantrl_steps_per_s": round(ours, 1),
@@ -164,4 +164,5 @@ def run(seconds: float = 3.0, seed: int = 0) -> dict[str, Any]:
         "scene40_decisions_per_s": round(dps, 1),
         "env_memory_mb": round(env_memory_bytes(seed) / 2**20, 2),
         "seconds_per_measurement": seconds,
+        "episode_ticks": episode_ticks,
     }

@@ -206,6 +206,7 @@ class Rules:
         self.zone_entered: list[float | None] = [None] * len(spec.zones)
         self.zone_reported = [False] * len(spec.zones)
         self._ego_line_s_prev: np.ndarray | None = None
+        self.way_offset = np.zeros(len(world.actors))  # m left, per actor, while making way
         self._update_lights(world.t)
         route_lanes = world.route.lanes if world.route is not None else []
         self.line_on_route = np.isin(self.line_lane, route_lanes)
@@ -230,6 +231,8 @@ class Rules:
         self._update_lights(t)
         ego_s = world.route_s if world.ego is not None else -np.inf
         for k, crossing in enumerate(self.spec.crossings):
+            if not a.alive[crossing.row]:
+                continue
             if not self.crossing_started[k] and ego_s >= self.crossing_trigger_s[k]:
                 self.crossing_started[k] = True
                 a.behaviour[crossing.row] = _WALKER
@@ -284,7 +287,7 @@ class Rules:
                 a.heading[row] = float(np.arctan2(delta[1], delta[0]))
 
     def traffic_limits(self, world: World, idm_rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(acceleration cap, lateral offset, narrow flag) per IDM row."""
+        """(acceleration cap, making-way lateral offset, narrow flag) per IDM row."""
         a = world.actors
         cap = np.full(idm_rows.size, np.inf)
         if self.line_s.size:
@@ -299,7 +302,7 @@ class Rules:
                     continue
                 cap[k] = _idm_to_standstill(float(a.speed[row]), float(a.target_speed[row]), gap)
         narrow = a.kind[idm_rows] == _EV
-        return cap, a.lat_offset[idm_rows], narrow
+        return cap, self.way_offset[idm_rows], narrow
 
     def may_pass(self, world: World, row: int, line: int, gap: float) -> bool:
         """At a junction a car passes its line only with a grant (a grant commits it);
@@ -326,8 +329,10 @@ class Rules:
 
     # ------------------------------------------------------------------ traffic rules
     def _make_way(self, world: World) -> None:
-        """Traffic within 60 m ahead of an emergency vehicle on its lane pulls right and slows."""
+        """Traffic within 60 m ahead of an emergency vehicle on its lane pulls right and slows;
+        the emergency vehicle keeps left while something is ahead of it."""
         a = world.actors
+        self.way_offset = np.zeros(len(a))
         ev = np.flatnonzero(a.alive & (a.kind == _EV) & (a.behaviour == _IDM))
         traffic = a.alive & (a.behaviour == _IDM) & (a.kind != _EV)
         yielding = np.zeros(len(a), dtype=bool)
@@ -336,8 +341,9 @@ class Rules:
             ahead = world._s[:, lane] - world._s[e, lane]
             near = traffic & (ahead > 0) & (ahead < MAKE_WAY_DISTANCE_M) & (np.abs(world._r[:, lane]) < 3.0)
             yielding |= near
-            a.lat_offset[e] = EMERGENCY_OFFSET_M if near.any() or self._ego_ahead(world, int(e)) else 0.0
-        a.lat_offset[traffic] = np.where(yielding[traffic], MAKE_WAY_OFFSET_M, 0.0)
+            if near.any() or self._ego_ahead(world, int(e)):
+                self.way_offset[e] = EMERGENCY_OFFSET_M
+        self.way_offset[yielding] = MAKE_WAY_OFFSET_M
         a.speed_factor[traffic] = np.where(yielding[traffic], MAKE_WAY_SPEED, 1.0)
 
     @staticmethod

@@ -32,7 +32,14 @@ import yaml
 from plantrl.envs.actors import Actors, Behaviour, Kind
 from plantrl.envs.contact import find_contacts
 from plantrl.envs.lanes import LaneTable
-from plantrl.envs.rule_actors import add_crossing, add_cut_in, add_emergency, add_spawn, add_stop_line, add_zone
+from plantrl.envs.rule_actors import (
+    add_crossing,
+    add_cut_in,
+    add_emergency,
+    add_spawn,
+    add_stop_line,
+    add_zone,
+)
 from plantrl.envs.rules import LightCycle, RuleSpec
 from plantrl.envs.scenes import (
     LANE_WIDTH,
@@ -118,13 +125,17 @@ class _Reader:
                 raise self.fail(path, f"keys must be strings, got {k!r}")
         unknown = sorted(set(d) - keys)
         if unknown:
-            raise self.fail(f"{path}.{unknown[0]}" if path else unknown[0], f"unknown key; known: {sorted(keys)}")
+            raise self.fail(
+                f"{path}.{unknown[0]}" if path else unknown[0], f"unknown key; known: {sorted(keys)}"
+            )
         missing = sorted(required - set(d))
         if missing:
             raise self.fail(f"{path}.{missing[0]}" if path else missing[0], "required key is missing")
         return d
 
-    def text(self, d: dict, key: str, path: str, default: str | None = None, options: tuple[str, ...] = ()) -> str:
+    def text(
+        self, d: dict, key: str, path: str, default: str | None = None, options: tuple[str, ...] = ()
+    ) -> str:
         value = d.get(key, default)
         where = f"{path}.{key}" if path else key
         if not isinstance(value, str):
@@ -179,21 +190,35 @@ class _Reader:
             offset = float(m.group(3)) * (-1 if m.group(2) == "-" else 1) if m.group(2) else 0.0
             return Value("ref", (name, offset))
         if isinstance(raw, dict) and len(raw) == 1:
-            (kind, args), = raw.items()
+            ((kind, args),) = raw.items()
             if kind == "uniform":
-                if (not isinstance(args, list) or len(args) != 2
-                        or not all(isinstance(a, int | float) and not isinstance(a, bool) and np.isfinite(a)
-                                   for a in args)
-                        or args[0] > args[1]):
-                    raise self.fail(f"{where}.uniform", f"expected [low, high] with low <= high, got {args!r}")
+                if (
+                    not isinstance(args, list)
+                    or len(args) != 2
+                    or not all(
+                        isinstance(a, int | float) and not isinstance(a, bool) and np.isfinite(a)
+                        for a in args
+                    )
+                    or args[0] > args[1]
+                ):
+                    raise self.fail(
+                        f"{where}.uniform", f"expected [low, high] with low <= high, got {args!r}"
+                    )
                 return Value("uniform", (float(args[0]), float(args[1])))
             if kind == "choice":
-                if (not isinstance(args, list) or not args
-                        or not all(isinstance(a, int | float) and not isinstance(a, bool) and np.isfinite(a)
-                                   for a in args)):
+                if (
+                    not isinstance(args, list)
+                    or not args
+                    or not all(
+                        isinstance(a, int | float) and not isinstance(a, bool) and np.isfinite(a)
+                        for a in args
+                    )
+                ):
                     raise self.fail(f"{where}.choice", f"expected a non-empty list of numbers, got {args!r}")
                 return Value("choice", tuple(float(a) for a in args))
-        raise self.fail(where, f"expected a number, {{uniform: [a, b]}}, {{choice: [...]}} or a variable, got {raw!r}")
+        raise self.fail(
+            where, f"expected a number, {{uniform: [a, b]}}, {{choice: [...]}} or a variable, got {raw!r}"
+        )
 
 
 # ---------------------------------------------------------------------------- spec
@@ -238,11 +263,42 @@ class ScenarioSpec:
     light_cycle: LightCycle = field(default_factory=LightCycle)
 
 
-TOP_KEYS = {"name", "family", "description", "duration_s", "speed_limit_kmh", "road", "route", "ego", "vars",
-            "traffic", "actors", "bypass", "zones", "lights"}
+TOP_KEYS = {
+    "name",
+    "family",
+    "description",
+    "duration_s",
+    "speed_limit_kmh",
+    "road",
+    "route",
+    "ego",
+    "vars",
+    "traffic",
+    "actors",
+    "bypass",
+    "zones",
+    "lights",
+}
 ROAD_KEYS = {"type", "lanes", "segments", "control", "arm_length"}
-ACTOR_KEYS = {"kind", "lane", "s", "lateral", "yaw_deg", "speed", "target_speed", "length", "width", "count",
-              "spacing", "zigzag", "to", "behaviour", "trigger_m", "cross_m", "tag"}
+ACTOR_KEYS = {
+    "kind",
+    "lane",
+    "s",
+    "lateral",
+    "yaw_deg",
+    "speed",
+    "target_speed",
+    "length",
+    "width",
+    "count",
+    "spacing",
+    "zigzag",
+    "to",
+    "behaviour",
+    "trigger_m",
+    "cross_m",
+    "tag",
+}
 FLOW_KEYS = {"density", "speed_factor", "keep_clear_from", "keep_clear_to", "invading"}
 
 
@@ -258,11 +314,18 @@ def load(path: str | Path) -> ScenarioSpec:
 
 
 def resolve_path(path: str | Path) -> Path:
+    """A file path as given, or a packaged scenario by file stem (``parking_cut_in``) or by
+    family name (``ParkingCutIn``)."""
     p = Path(path)
-    if p.suffix not in (".yaml", ".yml") and not p.exists():
-        packaged = SCENARIO_DIR / f"{path}.yaml"
-        if packaged.exists():
-            return packaged
+    if p.exists() or p.suffix in (".yaml", ".yml"):
+        return p
+    packaged = SCENARIO_DIR / f"{path}.yaml"
+    if packaged.exists():
+        return packaged
+    for candidate in sorted(SCENARIO_DIR.glob("*.yaml")):
+        head = yaml.safe_load(candidate.read_text())
+        if isinstance(head, dict) and head.get("family") == str(path):
+            return candidate
     return p
 
 
@@ -281,7 +344,8 @@ def parse(text: str, source: str = "<string>") -> ScenarioSpec:
     road = _parse_road(rd, top["road"])
     route = _parse_route(rd, top.get("route", {}), road)
     variables: dict[str, Value] = {}
-    raw_vars = rd.mapping(top.get("vars", {}), "vars", set(top.get("vars", {}) or {}))
+    raw_vars = top.get("vars", {})
+    raw_vars = rd.mapping(raw_vars, "vars", set(raw_vars) if isinstance(raw_vars, dict) else set())
     for key in raw_vars:
         if not re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", key):
             raise rd.fail(f"vars.{key}", "variable names are letters, digits and _")
@@ -305,16 +369,26 @@ def parse(text: str, source: str = "<string>") -> ScenarioSpec:
         raise rd.fail("bypass", "expected a list of {from, to}")
     for i, b in enumerate(bypass_raw):
         m = rd.mapping(b, f"bypass[{i}]", {"from", "to"}, {"from", "to"})
-        bypass.append((rd.value(m, "from", f"bypass[{i}]", None, 0, 1e4), rd.value(m, "to", f"bypass[{i}]", None, 0, 1e4)))
+        bypass.append(
+            (
+                rd.value(m, "from", f"bypass[{i}]", None, 0, 1e4),
+                rd.value(m, "to", f"bypass[{i}]", None, 0, 1e4),
+            )
+        )
     zones = []
     zones_raw = top.get("zones", [])
     if not isinstance(zones_raw, list):
         raise rd.fail("zones", "expected a list of {from, to, timeout_s}")
     for i, z in enumerate(zones_raw):
         m = rd.mapping(z, f"zones[{i}]", {"from", "to", "timeout_s", "name"}, {"from", "to", "timeout_s"})
-        zones.append((rd.value(m, "from", f"zones[{i}]", None, 0, 1e4), rd.value(m, "to", f"zones[{i}]", None, 0, 1e4),
-                      rd.number(m, "timeout_s", f"zones[{i}]", None, 1.0, 1800.0),
-                      rd.text(m, "name", f"zones[{i}]", default=family)))
+        zones.append(
+            (
+                rd.value(m, "from", f"zones[{i}]", None, 0, 1e4),
+                rd.value(m, "to", f"zones[{i}]", None, 0, 1e4),
+                rd.number(m, "timeout_s", f"zones[{i}]", None, 1.0, 1800.0),
+                rd.text(m, "name", f"zones[{i}]", default=family),
+            )
+        )
     lights_raw = rd.mapping(top.get("lights", {}), "lights", {"green_s", "yellow_s", "all_red_s", "offset_s"})
     cycle = LightCycle(
         green_s=rd.number(lights_raw, "green_s", "lights", 12.0, 1.0, 120.0),
@@ -322,8 +396,23 @@ def parse(text: str, source: str = "<string>") -> ScenarioSpec:
         all_red_s=rd.number(lights_raw, "all_red_s", "lights", 2.0, 0.0, 10.0),
         offset_s=rd.number(lights_raw, "offset_s", "lights", 0.0, 0.0, 600.0),
     )
-    return ScenarioSpec(source, name, family, description, duration, limit, road, route, ego, variables, traffic,
-                        actors, tuple(bypass), tuple(zones), cycle)
+    return ScenarioSpec(
+        source,
+        name,
+        family,
+        description,
+        duration,
+        limit,
+        road,
+        route,
+        ego,
+        variables,
+        traffic,
+        actors,
+        tuple(bypass),
+        tuple(zones),
+        cycle,
+    )
 
 
 def _parse_road(rd: _Reader, raw: Any) -> dict[str, Any]:
@@ -339,11 +428,15 @@ def _parse_road(rd: _Reader, raw: Any) -> dict[str, Any]:
         return out
     if "control" in road or "arm_length" in road:
         raise rd.fail("road.control" if "control" in road else "road.arm_length", "only a junction has this")
-    out["lanes"] = rd.integer(road, "lanes", "road", 1 if kind == "two_way" else 3, 1, 2 if kind == "two_way" else 6)
+    out["lanes"] = rd.integer(
+        road, "lanes", "road", 1 if kind == "two_way" else 3, 1, 2 if kind == "two_way" else 6
+    )
     segs_raw = road.get("segments", [["straight", 250]])
     if not isinstance(segs_raw, list) or not segs_raw:
-        raise rd.fail("road.segments", "expected a non-empty list of [straight, length] or [arc, radius, degrees]")
-    segs = []
+        raise rd.fail(
+            "road.segments", "expected a non-empty list of [straight, length] or [arc, radius, degrees]"
+        )
+    segs: list[tuple] = []
     for i, seg in enumerate(segs_raw):
         where = f"road.segments[{i}]"
         if not isinstance(seg, list) or not seg or seg[0] not in ("straight", "arc"):
@@ -357,7 +450,10 @@ def _parse_road(rd: _Reader, raw: Any) -> dict[str, Any]:
             segs.append(("straight", float(nums[0])))
         else:
             if len(nums) != 2 or not (3 * LANE_WIDTH < nums[0] <= 2000.0 and 0 < abs(nums[1]) <= 180.0):
-                raise rd.fail(where, f"[arc, radius, degrees] needs 12 < radius <= 2000 and 0 < |degrees| <= 180, got {seg!r}")
+                raise rd.fail(
+                    where,
+                    f"[arc, radius, degrees] needs 12 < radius <= 2000 and 0 < |degrees| <= 180, got {seg!r}",
+                )
             segs.append(("arc", float(nums[0]), float(np.radians(nums[1]))))
     out["segments"] = segs
     return out
@@ -368,18 +464,26 @@ def _parse_route(rd: _Reader, raw: Any, road: dict) -> dict[str, Any]:
     if road["type"] == "junction":
         if "lane" in route:
             raise rd.fail("route.lane", "a junction route starts on arm 3's only lane")
-        return {"turn": rd.text(route, "turn", "route", default="straight", options=("straight", "left", "right")),
-                "end_s": None}
+        return {
+            "turn": rd.text(
+                route, "turn", "route", default="straight", options=("straight", "left", "right")
+            ),
+            "end_s": None,
+        }
     if "turn" in route:
         raise rd.fail("route.turn", "only a junction route turns")
-    out = {"lane": rd.integer(route, "lane", "route", 0, 0, road["lanes"] - 1), "end_s": None}
+    out: dict[str, Any] = {"lane": rd.integer(route, "lane", "route", 0, 0, road["lanes"] - 1), "end_s": None}
     if "end_s" in route:
         out["end_s"] = rd.number(route, "end_s", "route", None, 1.0, 1e4)
     return out
 
 
 def _parse_traffic(rd: _Reader, raw: Any, road: dict) -> dict[str, Any]:
-    allowed = {"two_way": {"oncoming", "ahead"}, "one_way": {"lanes"}, "junction": {"spawn_per_minute", "queue"}}
+    allowed = {
+        "two_way": {"oncoming", "ahead"},
+        "one_way": {"lanes"},
+        "junction": {"spawn_per_minute", "queue"},
+    }
     traffic = rd.mapping(raw, "traffic", allowed[road["type"]])
     out: dict[str, Any] = {}
     for key in ("oncoming", "ahead", "lanes"):
@@ -389,8 +493,10 @@ def _parse_traffic(rd: _Reader, raw: Any, road: dict) -> dict[str, Any]:
             out[key] = {
                 "density": rd.value(m, "density", where, 1.0, 0.0, 20.0),
                 "speed_factor": rd.value(m, "speed_factor", where, 0.7, 0.0, 1.5),
-                "keep_clear": (rd.value(m, "keep_clear_from", where, -1.0, -1.0, 1e4),
-                               rd.value(m, "keep_clear_to", where, -1.0, -1.0, 1e4)),
+                "keep_clear": (
+                    rd.value(m, "keep_clear_from", where, -1.0, -1.0, 1e4),
+                    rd.value(m, "keep_clear_to", where, -1.0, -1.0, 1e4),
+                ),
                 "invading": rd.value(m, "invading", where, 0.0, 0.0, 3.0),
             }
     if "spawn_per_minute" in traffic:
@@ -405,15 +511,23 @@ def _parse_actor(rd: _Reader, raw: Any, path: str, road: dict) -> ActorSpec:
     kind = rd.text(a, "kind", path, options=tuple(ACTOR_KINDS))
     lane = rd.text(a, "lane", path, default="ego")
     _check_lane_name(rd, lane, f"{path}.lane", road)
-    behaviour = rd.text(a, "behaviour", path, default="cut_in" if "trigger_m" in a and kind == "parked_car" else
-                        "static", options=("static", "cut_in", "idm", "crossing"))
-    expected = {"pedestrian": "crossing", "car": "idm", "emergency": "idm"}.get(kind, None)
+    behaviour = rd.text(
+        a,
+        "behaviour",
+        path,
+        default="cut_in" if "trigger_m" in a and kind == "parked_car" else "static",
+        options=("static", "cut_in", "idm", "crossing"),
+    )
+    expected = {"pedestrian": "crossing", "car": "idm", "emergency": "idm"}.get(kind)
     if kind in ("pedestrian", "car", "emergency"):
         if "behaviour" in a and behaviour != expected:
             raise rd.fail(f"{path}.behaviour", f"a {kind} is '{expected}', got {behaviour!r}")
         behaviour = expected or behaviour
     elif behaviour not in ("static", "cut_in") or (behaviour == "cut_in" and kind != "parked_car"):
-        raise rd.fail(f"{path}.behaviour", f"a {kind} can be 'static'" + (" or 'cut_in'" if kind == "parked_car" else ""))
+        raise rd.fail(
+            f"{path}.behaviour",
+            f"a {kind} can be 'static'" + (" or 'cut_in'" if kind == "parked_car" else ""),
+        )
     opt = {k: (rd.value(a, k, path, None, 0.3, 30.0) if k in a else None) for k in ("length", "width")}
     return ActorSpec(
         kind=kind,
@@ -470,8 +584,11 @@ def build(spec: ScenarioSpec, rng: np.random.Generator) -> Scene:
         table = LaneTable.from_network(net)
         exit_arm = (3 + TURNS[spec.route["turn"]]) % 4
         route = route_lanes(net, "a3", f"b{exit_arm}", 0)
-        lanes = {"ego": route, **{f"arm:{k}": [inbound[k]] for k in range(4)},
-                 **{f"exit:{k}": [(f"x{k}", f"b{k}", 0)] for k in range(4)}}
+        lanes = {
+            "ego": route,
+            **{f"arm:{k}": [inbound[k]] for k in range(4)},
+            **{f"exit:{k}": [(f"x{k}", f"b{k}", 0)] for k in range(4)},
+        }
     else:
         if road["type"] == "two_way":
             net, fwd, onc = two_way_road(road["segments"], road["lanes"], limit)
@@ -489,8 +606,15 @@ def build(spec: ScenarioSpec, rng: np.random.Generator) -> Scene:
             lanes["oncoming"] = lanes["oncoming:0"]
     ego_s = draw(spec.ego["s"])
     ego_lane, ego_local = _locate_checked(spec, table, lanes["ego"], ego_s, "ego.s")
-    add_ego(actors, table, ego_lane, ego_local, speed=draw(spec.ego["speed"]), lateral=draw(spec.ego["lateral"]),
-            yaw=float(np.radians(draw(spec.ego["yaw_deg"]))))
+    add_ego(
+        actors,
+        table,
+        ego_lane,
+        ego_local,
+        speed=draw(spec.ego["speed"]),
+        lateral=draw(spec.ego["lateral"]),
+        yaw=float(np.radians(draw(spec.ego["yaw_deg"]))),
+    )
     for a in spec.actors:
         _build_actor(spec, a, table, lanes, actors, rules, draw)
     if road["type"] == "junction":
@@ -501,7 +625,9 @@ def build(spec: ScenarioSpec, rng: np.random.Generator) -> Scene:
         for k, lane in enumerate(arms):
             add_stop_line(actors, table, rules, lane, kind=control, group=k % 2)
             if k != 3:  # the ego's arm gets no traffic
-                add_traffic_flow(actors, table, [lane], rng, queue, 0.7 * limit, (0.0, road["arm_length"] - 15.0))
+                add_traffic_flow(
+                    actors, table, [lane], rng, queue, 0.7 * limit, (0.0, road["arm_length"] - 15.0)
+                )
                 add_spawn(rules, lane, per_minute, 0.7 * limit)
     _build_traffic(spec, table, lanes, actors, rng, draw, limit, ego_s)
     _check_overlaps(spec, actors)
@@ -514,7 +640,9 @@ def build(spec: ScenarioSpec, rng: np.random.Generator) -> Scene:
         end_lane, end_local = _locate_checked(spec, table, route, spec.route["end_s"], "route.end_s")
         route = route[: route.index(end_lane) + 1]
         if end_lane == ego_lane and end_local <= ego_local:
-            raise ScenarioError(spec.source, "route.end_s", f"the route ends behind the ego ({spec.route['end_s']:g} m)")
+            raise ScenarioError(
+                spec.source, "route.end_s", f"the route ends behind the ego ({spec.route['end_s']:g} m)"
+            )
     route = route[first:]
     bypass = [(draw(a) - cut, draw(b) - cut) for a, b in spec.bypass]
     for s0, s1, timeout, name in spec.zones:
@@ -522,13 +650,17 @@ def build(spec: ScenarioSpec, rng: np.random.Generator) -> Scene:
         if hi <= lo:
             raise ScenarioError(spec.source, "zones", f"a zone must end after it starts ({lo:g} .. {hi:g})")
         add_zone(rules, lo, hi, timeout, name)
-    return Scene(net, actors, route, ego_local, end_local, spec.duration_s, bypass, name=spec.name, rules=rules)
+    return Scene(
+        net, actors, route, ego_local, end_local, spec.duration_s, bypass, name=spec.name, rules=rules
+    )
 
 
 def _locate_checked(spec: ScenarioSpec, table: LaneTable, lanes: list, s: float, where: str):
     total = sequence_length(table, lanes)
     if not -5.0 <= s <= total:
-        raise ScenarioError(spec.source, where, f"s = {s:.1f} m is off its lane sequence (0 .. {total:.1f} m)")
+        raise ScenarioError(
+            spec.source, where, f"s = {s:.1f} m is off its lane sequence (0 .. {total:.1f} m)"
+        )
     return locate(table, lanes, s)
 
 
@@ -547,7 +679,9 @@ def _build_traffic(spec, table, lanes, actors, rng, draw, limit, ego_s: float) -
         invading = draw(flow["invading"])
         for name in names:
             start = len(actors)
-            add_traffic_flow(actors, table, lanes[name], rng, density, factor * limit, (0.0, 1e9), keep_clear=windows)
+            add_traffic_flow(
+                actors, table, lanes[name], rng, density, factor * limit, (0.0, 1e9), keep_clear=windows
+            )
             if invading:
                 actors.lat_offset[start:] = invading  # left of their lane: over the centre line
 
@@ -573,11 +707,28 @@ def _build_actor(spec, a: ActorSpec, table, lanes, actors: Actors, rules: RuleSp
         lat = lateral + (zig if k % 2 else -zig)
         kind = ACTOR_KINDS[a.kind]
         if a.kind == "pedestrian":
-            add_crossing(actors, table, rules, lane, s_local, cross_m=draw(a.cross_m), speed=max(draw(a.speed), 0.5),
-                         trigger_m=draw(a.trigger_m), from_right=lateral <= 0)
+            add_crossing(
+                actors,
+                table,
+                rules,
+                lane,
+                s_local,
+                cross_m=draw(a.cross_m),
+                speed=max(draw(a.speed), 0.5),
+                trigger_m=draw(a.trigger_m),
+                from_right=lateral <= 0,
+            )
         elif a.behaviour == "cut_in":
-            add_cut_in(actors, table, rules, lane, s_local, trigger_m=draw(a.trigger_m),
-                       speed=max(draw(a.speed), 3.0), lateral=lat)
+            add_cut_in(
+                actors,
+                table,
+                rules,
+                lane,
+                s_local,
+                trigger_m=draw(a.trigger_m),
+                speed=max(draw(a.speed), 3.0),
+                lateral=lat,
+            )
         elif a.kind == "emergency":
             limit = float(table.speed_limit[table.position_of[lane]])
             target = draw(a.target_speed) if a.target_speed is not None else 1.4 * limit
@@ -585,15 +736,28 @@ def _build_actor(spec, a: ActorSpec, table, lanes, actors: Actors, rules: RuleSp
             if a.lane.startswith("arm:"):  # through the junction, straight on
                 k = int(a.lane.split(":")[1])
                 straight_on = (f"i{k}", f"x{(k + 2) % 4}", 0)
-            add_emergency(actors, table, lane, s_local, speed=draw(a.speed), target_speed=target, next_lane=straight_on)
+            add_emergency(
+                actors, table, lane, s_local, speed=draw(a.speed), target_speed=target, next_lane=straight_on
+            )
         elif a.kind == "car":
             target = draw(a.target_speed) if a.target_speed is not None else draw(a.speed)
-            row = add_car(actors, table, lane, s_local, draw(a.speed), target_speed=target, lane_change=False,
-                          tag=a.tag)
+            row = add_car(
+                actors, table, lane, s_local, draw(a.speed), target_speed=target, lane_change=False, tag=a.tag
+            )
             actors.lat_offset[row] = lat
         else:
-            row = add_static(actors, table, kind, lane, s_local, lateral=lat, yaw=yaw, length=length, width=width,
-                             tag=a.tag)
+            row = add_static(
+                actors,
+                table,
+                kind,
+                lane,
+                s_local,
+                lateral=lat,
+                yaw=yaw,
+                length=length,
+                width=width,
+                tag=a.tag,
+            )
             continue
         row = len(actors) - 1
         actors.tag[row] = a.tag
@@ -620,9 +784,12 @@ def _check_overlaps(spec: ScenarioSpec, actors: Actors) -> None:
         both_traffic = actors.behaviour[i] == Behaviour.IDM and actors.behaviour[j] == Behaviour.IDM
         if both_traffic:
             continue  # flows space their own cars; an overlap there is the flow's business
-        raise ScenarioError(spec.source, "actors",
-                            f"overlapping spawn: {actors.tag[i]!r} ({ki.name.lower()}) and {actors.tag[j]!r} "
-                            f"({kj.name.lower()}) overlap by {depth:.2f} m")
+        raise ScenarioError(
+            spec.source,
+            "actors",
+            f"overlapping spawn: {actors.tag[i]!r} ({ki.name.lower()}) and {actors.tag[j]!r} "
+            f"({kj.name.lower()}) overlap by {depth:.2f} m",
+        )
 
 
 def list_families() -> list[tuple[str, Path]]:

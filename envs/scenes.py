@@ -299,7 +299,9 @@ def add_traffic_flow(
             free = True
             if len(actors):
                 gap = np.hypot(*(actors.position - pos).T)
-                free = not np.any(actors.solid & (gap < reach + 0.5 * np.hypot(actors.length, actors.width) + 0.5))
+                free = not np.any(
+                    actors.solid & (gap < reach + 0.5 * np.hypot(actors.length, actors.width) + 0.5)
+                )
             v = speed * rng.uniform(0.85, 1.0)
             delta = rng.uniform(3.5, 4.5)
             if free:

@@ -189,9 +189,11 @@ class World:
                 ),
                 width=a.width[cand_rows],
             )
-            cap = offset = narrow = None
+            cap = narrow = None
+            offset = a.lat_offset[idm_rows]  # a car's own offset (e.g. cutting over the centre line)
             if self.rules is not None:
-                cap, offset, narrow = self.rules.traffic_limits(self, idm_rows)
+                cap, way_offset, narrow = self.rules.traffic_limits(self, idm_rows)
+                offset = offset + way_offset
             decision = decide(
                 cand,
                 self.lanes,
@@ -201,7 +203,7 @@ class World:
                 a.timer[idm_rows],
                 a.delta[idm_rows],
                 a.lane_change[idm_rows],
-                lat_offset=offset,
+                lat_offset=offset if offset.any() else None,
                 acc_cap=cap,
                 narrow=narrow,
             )

@@ -57,7 +57,7 @@ def test_drive_writes_summary_and_events(tmp_path: Path, capsys: pytest.CaptureF
 
 
 def test_bench_world_json_has_the_documented_keys(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["bench", "world", "--json", "--seconds", "0.05"]) == 0
+    assert main(["bench", "world", "--json", "--seconds", "0.05", "--episode-ticks", "20"]) == 0
     result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     for key in (
         "highway_env_steps_per_s",
@@ -73,3 +73,28 @@ def test_bench_world_json_has_the_documented_keys(capsys: pytest.CaptureFixture[
 def test_bad_scene_kwargs_is_a_clear_error(capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit, match="--scene-kwargs is not valid JSON"):
         main(["render", "--scene-kwargs", "{oops"])
+
+
+def test_scenarios_list_show_suite_and_render_a_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["scenarios", "list"]) == 0
+    out = capsys.readouterr().out
+    assert "ConstructionObstacle" in out and "short" in out
+    assert main(["scenarios", "show", "parking_cut_in", "--seed", "4"]) == 0
+    out = capsys.readouterr().out
+    assert "valid" in out and "cut_in" in out
+    assert main(["scenarios", "suite", "short", "--split", "test"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert len(lines) == 209 and lines[0] == "construction_obstacle 300000"
+    png = tmp_path / "s.png"
+    assert main(["render", "accident", "--seed", "2", "--out", str(png)]) == 0
+    assert png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_a_malformed_scenario_is_one_clear_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: x\nfamily: y\nroad: {type: moon}\n")
+    assert main(["scenarios", "show", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert f"{bad}: road.type: must be one of" in err

@@ -3,7 +3,7 @@ family: ConstructionObstacle
 description: >
   Cones and a warning sign block the ego lane of a two-way road. The ego must pass in the
   oncoming lane, and only when oncoming traffic leaves a gap.
-duration_s: 50
+duration_s: 60
 speed_limit_kmh: 50
 road: {type: two_way, lanes: 1, segments: [[straight, 250]]}
 ego: {s: 10}
@@ -13,7 +13,7 @@ actors:
   - {kind: warning_sign, s: site, lateral: 0.0, tag: construction}
   - {kind: cone, s: site + 6, count: 6, spacing: 2.5, zigzag: 0.6, tag: construction}
 traffic:
-  oncoming: {density: {uniform: [2.0, 4.5]}, speed_factor: 0.7}
+  oncoming: {density: {uniform: [0.6, 2.0]}, speed_factor: 0.7}
 bypass:
   - {from: site - 30, to: site + 45}
 zones:
