@@ -116,7 +116,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="speed benchmarks")
     p.add_argument("what", choices=["world"])
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--seconds", type=float, default=3.0, help="wall time per measurement (at least one episode)")
+    p.add_argument(
+        "--seconds", type=float, default=3.0, help="wall time per measurement (at least one episode)"
+    )
     p.add_argument("--episode-ticks", type=int, default=800, help="ticks per timed episode (800 = 40 s)")
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(fn=cmd_bench)

@@ -98,7 +98,9 @@ def highway_env_steps_per_s(seconds: float, seed: int = 0, episode_ticks: int = 
     return rate
 
 
-def world_steps_per_s(scene_fn: Any, seconds: float, seed: int = 0, episode_ticks: int = EPISODE_TICKS) -> float:
+def world_steps_per_s(
+    scene_fn: Any, seconds: float, seed: int = 0, episode_ticks: int = EPISODE_TICKS
+) -> float:
     from plantrl.envs.controllers import Control
 
     control = Control(0.0, 0.0, 1.0)  # an ego that stands: traffic does the work
@@ -151,7 +153,9 @@ def env_memory_bytes(seed: int = 0) -> int:
 
 def run(seconds: float = 3.0, seed: int = 0, episode_ticks: int = EPISODE_TICKS) -> dict[str, Any]:
     hw = highway_env_steps_per_s(seconds, seed, episode_ticks)
-    ours = world_steps_per_s(lambda rng: scene_highway_v0(rng, ego_as_traffic=True), seconds, seed, episode_ticks)
+    ours = world_steps_per_s(
+        lambda rng: scene_highway_v0(rng, ego_as_traffic=True), seconds, seed, episode_ticks
+    )
     n40 = len(scene40(np.random.default_rng(seed)).actors)
     s40 = world_steps_per_s(scene40, seconds, seed, episode_ticks)
     dps = decisions_per_s(seconds, seed, episode_ticks)

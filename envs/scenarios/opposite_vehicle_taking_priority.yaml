@@ -5,10 +5,10 @@ description: >
   right against its red light; the ego must let it through.
 duration_s: 45
 speed_limit_kmh: 50
-road: {type: junction, control: lights, arm_length: 80}
+road: {type: junction, control: lights, arm_length: 95}
 route: {turn: straight}
-ego: {s: {uniform: [32, 42]}, speed: 8}
+ego: {s: {uniform: [47, 57]}, speed: 8}
 lights: {green_s: 12, yellow_s: 3, all_red_s: 2, offset_s: 17}
 actors:
-  - {kind: emergency, lane: "arm:0", s: {uniform: [0, 8]}, speed: 12, target_speed: 14, tag: emergency}
+  - {kind: emergency, lane: "arm:0", s: {uniform: [15, 23]}, speed: 12, target_speed: 14, tag: emergency}
 traffic: {spawn_per_minute: 1, queue: 0.0}
