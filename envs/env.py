@@ -24,7 +24,6 @@ from plantrl.envs.config import EnvConfig
 from plantrl.envs.events import StepEvents
 from plantrl.envs.observation import observation_space, observe
 from plantrl.envs.plan import ACTION_BOUND, ACTION_SIZE, Plan, PlanExecutor
-from plantrl.envs.route import Route
 from plantrl.envs.scenes import Scene
 from plantrl.envs.world import SIM_DT, World
 
@@ -81,14 +80,7 @@ class PlanTDrivingEnv(gym.Env):
         """Start an episode on a given scene (used by reset and by open-loop probes)."""
         from plantrl.envs.lanes import LaneTable
 
-        table = LaneTable.from_network(scene.network)
-        route = Route.from_lanes(
-            table,
-            [table.position_of[lane] for lane in scene.route_lanes],
-            start_s=scene.route_start_s,
-            end_s=scene.route_end_s,
-            bypass=scene.bypass,
-        )
+        route = scene.route(LaneTable.from_network(scene.network))
         self.scene = scene
         self.world = World(
             scene.network, scene.actors, route, self.cfg.world, rules=scene.rules, rng=self.np_random

@@ -10,13 +10,7 @@ from highway_env.road.road import LaneIndex
 from plantrl.envs.actors import Actors, Behaviour, Kind, ObjectClass
 from plantrl.envs.lanes import LaneTable
 from plantrl.envs.rules import Crossing, CutIn, RuleSpec, Spawn, StopLine, Zone
-from plantrl.envs.scenes import add_car
-
-
-def _pose(table: LaneTable, lane: LaneIndex, s: float, lateral: float = 0.0) -> tuple[np.ndarray, float]:
-    row = np.array([table.position_of[lane]])
-    pos = table.position(row, np.array([s]), np.array([lateral]))[0]
-    return pos, float(table.heading_at(row, np.array([s]))[0])
+from plantrl.envs.scenes import add_car, lane_pose
 
 
 def add_stop_line(
@@ -35,7 +29,7 @@ def add_stop_line(
     s = length - 0.5 if s is None else s
     if not 0 <= s <= length:
         raise ValueError(f"stop line at s={s} is off lane {lane} (length {length:.1f} m)")
-    pos, heading = _pose(table, lane, s)
+    pos, heading = lane_pose(table, lane, s)
     signal = Kind.TRAFFIC_LIGHT if kind == "light" else Kind.STOP_SIGN
     row = actors.append(
         signal,
@@ -68,7 +62,7 @@ def add_crossing(
         raise ValueError("a crossing needs speed > 0, cross_m > 0 and trigger_m >= 0")
     half = float(table.width[table.position_of[lane]]) / 2
     side = -1.0 if from_right else 1.0
-    start, heading = _pose(table, lane, s, side * (half + kerb_m))
+    start, heading = lane_pose(table, lane, s, side * (half + kerb_m))
     normal = np.array([-np.sin(heading), np.cos(heading)]) * (-side)
     end = start + normal * cross_m
     row = actors.append(
@@ -97,7 +91,7 @@ def add_cut_in(
 ) -> int:
     """A car parked ``lateral`` metres beside ``lane`` that pulls out into it once the ego is
     within ``trigger_m``."""
-    pos, heading = _pose(table, lane, s, lateral)
+    pos, heading = lane_pose(table, lane, s, lateral)
     row = actors.append(Kind.PARKED_CAR, pos, heading, 0.0, behaviour=Behaviour.STILL, tag="cut_in")
     spec.cut_ins.append(CutIn(row, lane, speed, trigger_m))
     return row

@@ -6,7 +6,6 @@ import numpy as np
 
 from plantrl.envs.actors import Behaviour, Kind, ObjectClass
 from plantrl.envs.lanes import LaneTable
-from plantrl.envs.route import Route
 from plantrl.envs.scenario import build, list_families, load
 from plantrl.envs.suites import SUITES, get_suite
 
@@ -29,12 +28,7 @@ def show_text(target: str, seed: int) -> str:
     spec = load(target)
     scene = build(spec, np.random.default_rng(seed))
     table = LaneTable.from_network(scene.network)
-    route = Route.from_lanes(
-        table,
-        [table.position_of[lane] for lane in scene.route_lanes],
-        start_s=scene.route_start_s,
-        end_s=scene.route_end_s,
-    )
+    route = scene.route(table)
     a = scene.actors
     lines = [
         f"scenario {spec.name} (family {spec.family}) from {spec.source}, seed {seed}: valid",

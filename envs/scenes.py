@@ -22,6 +22,7 @@ from highway_env.road.road import LaneIndex, RoadNetwork
 
 from plantrl.envs.actors import KIND_SIZE, Actors, Behaviour, Kind
 from plantrl.envs.lanes import LaneTable
+from plantrl.envs.route import Route
 from plantrl.envs.rules import RuleSpec
 from plantrl.envs.traffic import initial_timer
 
@@ -44,6 +45,16 @@ class Scene:
     @property
     def lanes(self) -> LaneTable:
         return LaneTable.from_network(self.network)
+
+    def route(self, table: LaneTable) -> Route:
+        """The ego's route on this scene's lanes."""
+        return Route.from_lanes(
+            table,
+            [table.position_of[lane] for lane in self.route_lanes],
+            start_s=self.route_start_s,
+            end_s=self.route_end_s,
+            bypass=self.bypass,
+        )
 
 
 def kmh(v: float) -> float:
@@ -196,6 +207,13 @@ def sequence_length(table: LaneTable, lanes: Sequence[LaneIndex]) -> float:
 
 
 # ---------------------------------------------------------------------------- actors
+def lane_pose(table: LaneTable, lane: LaneIndex, s: float, lateral: float = 0.0) -> tuple[np.ndarray, float]:
+    """World position and lane heading at lane coordinates (s, lateral)."""
+    row = np.array([table.position_of[lane]])
+    pos = table.position(row, np.array([s]), np.array([lateral]))[0]
+    return pos, float(table.heading_at(row, np.array([s]))[0])
+
+
 def add_ego(
     actors: Actors,
     table: LaneTable,
@@ -205,10 +223,10 @@ def add_ego(
     lateral: float = 0.0,
     yaw: float = 0.0,
 ) -> int:
-    row = table.position_of[lane]
-    pos = table.position(np.array([row]), np.array([s]), np.array([lateral]))[0]
-    heading = float(table.heading_at(np.array([row]), np.array([s]))[0]) + yaw
-    return actors.append(Kind.EGO, pos, heading, speed, behaviour=Behaviour.EGO, lane=row, tag="ego")
+    pos, heading = lane_pose(table, lane, s, lateral)
+    return actors.append(
+        Kind.EGO, pos, heading + yaw, speed, behaviour=Behaviour.EGO, lane=table.position_of[lane], tag="ego"
+    )
 
 
 def add_car(
@@ -223,9 +241,8 @@ def add_car(
     tag: str = "traffic",
 ) -> int:
     """An IDM/MOBIL car on a lane (highway-env's default timer phase)."""
+    pos, heading = lane_pose(table, lane, s)
     row = table.position_of[lane]
-    pos = table.position(np.array([row]), np.array([s]), np.array([0.0]))[0]
-    heading = float(table.heading_at(np.array([row]), np.array([s]))[0])
     return actors.append(
         Kind.CAR,
         pos,
@@ -256,9 +273,8 @@ def add_static(
     """A parked car, cone, warning sign or fence segment at lane coordinates."""
     if kind in (Kind.EGO, Kind.CAR):
         raise ValueError(f"{kind.name} is not a static actor")
-    row = table.position_of[lane]
-    pos = table.position(np.array([row]), np.array([s]), np.array([lateral]))[0]
-    heading = float(table.heading_at(np.array([row]), np.array([s]))[0]) + yaw
+    pos, heading = lane_pose(table, lane, s, lateral)
+    heading += yaw
     return actors.append(
         kind,
         pos,
