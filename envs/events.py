@@ -123,6 +123,10 @@ class EventTracker:
         self.pending_crash: list[tuple[float, float]] = []  # (collision t, odometer at it)
         self.collision_count = 0
 
+    def unstopped_crashes(self) -> list[float]:
+        """For collisions after which the ego has not stopped yet: metres driven since."""
+        return [self.odometer - odo for _, odo in self.pending_crash]
+
     def tick(
         self,
         out: StepEvents,
@@ -192,6 +196,9 @@ class EventTracker:
         out.progress_pct = 100.0 * self.progress / max(self.route_length, 1e-9)
         out.outside_lanes_pct = 100.0 * self.off_route_total / max(self.odometer, 1e-9)
         out.completed = out.completed or self.progress >= self.route_length - 1.0
+        if out.completed:  # within a metre of the end is the end: RC 100
+            self.progress = self.route_length
+            out.progress_m, out.progress_pct = self.route_length, 100.0
         out.route_deviation = out.route_deviation or (
             distance_to_route >= cfg.route_deviation_m
             or self.far_total > cfg.route_deviation_soft_frac * self.route_length

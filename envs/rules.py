@@ -61,10 +61,10 @@ YIELD_TIME_S = 10.0
 MAKE_WAY_DISTANCE_M = 60.0  # traffic this far ahead of an emergency vehicle makes way
 MAKE_WAY_OFFSET_M = -1.5  # to the right
 MAKE_WAY_SPEED = 0.4  # of its target speed
-EMERGENCY_OFFSET_M = 1.0  # the emergency vehicle keeps left while passing
+EMERGENCY_OFFSET_M = 1.2  # the emergency vehicle keeps left while passing
 APPROACH_M = 40.0  # traffic this close to its stop line asks for a grant
 TRAFFIC_STOPPED = 0.5  # m/s: traffic counts as stopped at a stop sign below this
-CONFLICT_M = 4.5  # connector centrelines closer than this conflict (two 2 m cars + 2.5 m)
+CONFLICT_M = 3.5  # connector centrelines closer than this conflict (two 2 m cars + 1.5 m)
 COMFORT_DECEL = 3.0  # m/s^2: a car that would need more to stop at a yellow line goes on
 
 
@@ -394,6 +394,15 @@ class Rules:
             if a.kind[row] == _EV and gap < YIELD_DISTANCE_M:
                 reserved.add(int(a.next_lane[row]))
             waiting.append((0.0 if a.kind[row] == _EV else gap, int(row), int(line)))
+        # only the first car of each approach may be granted: the ones behind follow it later
+        first: dict[int, tuple[float, int, int]] = {}
+        for item in waiting:
+            if item[2] not in first or item[0] < first[item[2]][0]:
+                first[item[2]] = item
+        waiting = list(first.values())
+        ego_conn = self._ego_request(world)
+        if ego_conn is not None:  # an ego waiting at its line with right of way goes next
+            reserved.add(ego_conn)
         for _, row, line in sorted(waiting):
             conn = int(a.next_lane[row])
             is_ev = a.kind[row] == _EV
@@ -405,6 +414,22 @@ class Rules:
                 continue
             self.grants[row] = conn
             held.add(conn)
+
+    def _ego_request(self, world: World) -> int | None:
+        """The connector of an ego within 10 m of its stop line while its light is green or it
+        has stopped at its stop sign: traffic then gives way to it, first come, first served."""
+        if world.ego is None or world.route is None:
+            return None
+        e = world.ego
+        lane = int(world.actors.lane[e])
+        line = self.line_of_lane[lane]
+        if line < 0 or lane not in world.route.lanes:
+            return None
+        k = world.route.lanes.index(lane)
+        if k + 1 >= len(world.route.lanes) or self.line_s[line] - world._s[e, lane] > 10.0:
+            return None
+        allowed = self.lights[line] == Light.GREEN if self.line_is_light[line] else self.ego_stopped_at[line]
+        return int(world.route.lanes[k + 1]) if allowed else None
 
     def _conflicting(self, a: int, b: int) -> bool:
         ia = np.flatnonzero(self.connectors == a)

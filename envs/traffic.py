@@ -159,7 +159,7 @@ def neighbours(
     ``coord`` is ``lane_coordinates``. Returns candidate indices of the front and rear
     neighbour, -1 where there is none. Queries flagged ``narrow`` (an emergency vehicle
     squeezing past traffic that makes way; not in highway-env) ignore candidates whose body
-    does not overlap theirs sideways, with 0.3 m to spare.
+    does not overlap theirs sideways, with 0.5 m to spare.
     """
     q = who.shape[0]
     if q == 0 or coord.shape[0] == 0:
@@ -171,7 +171,7 @@ def neighbours(
         k = np.flatnonzero(narrow)
         r_other = cand.r[:, lane[k]].T  # (K, M)
         r_self = cand.r[who[k], lane[k]][:, None]
-        clear = np.abs(r_other - r_self) > (cand.width[None, :] + cand.width[who[k]][:, None]) / 2 + 0.3
+        clear = np.abs(r_other - r_self) > (cand.width[None, :] + cand.width[who[k]][:, None]) / 2 + 0.5
         c[k] = np.where(clear, np.nan, c[k])
     s_self = cand.s[who, lane][:, None]
     with np.errstate(invalid="ignore"):

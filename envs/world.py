@@ -399,11 +399,9 @@ class World:
         allowed = self._allowed_lanes
         if self.route.in_bypass(route_s):
             allowed = allowed | self._bypass_lanes
-        # the lane the ego is in is the one whose centre is nearest among those it is inside
-        if not np.any(inside):
-            return False, dist
-        lane = int(np.flatnonzero(inside)[np.argmin(np.abs(r[inside]))])
-        return bool(allowed[lane]), dist
+        # on route when inside one of the route's lanes (lanes overlap in junctions, and by
+        # ALLOWED_OUT_DISTANCE at lane lines); CARLA never flags a wrong lane inside junctions
+        return bool(np.any(inside & allowed)), dist
 
     def _ego_events(
         self, events: StepEvents, moved_m: float, hits: list[tuple[int, float, float, np.ndarray]]
