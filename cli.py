@@ -61,6 +61,28 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    from plantrl.eval.benchmark import compare, evaluate
+
+    if args.compare:
+        result = compare(Path(args.compare[0]), Path(args.compare[1]))
+        print(json.dumps(result, indent=2))
+        return 0
+    if not args.driver or not args.out:
+        raise SystemExit("plantrl evaluate: give --driver and --out (or --compare A B)")
+    summary = evaluate(
+        args.driver, args.suite, args.split, Path(args.out), workers=args.workers, limit=args.limit
+    )
+    keys = ("ds", "rc", "is", "nds", "success_rate", "post_crash_m")
+    print(
+        json.dumps(
+            {k: round(summary[k], 3) for k in keys} | {"collisions_per_km": summary["collisions_per_km"]}
+        )
+    )
+    print(f"wrote {args.out}/summary.json, {args.out}/results.md, {args.out}/routes.jsonl")
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     if args.what != "world":
         raise SystemExit(f"unknown benchmark {args.what!r}; known: world")
@@ -112,6 +134,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="the seed to resolve random elements with (show)")
     p.add_argument("--split", default="test", help="train, val, test or probe (suite)")
     p.set_defaults(fn=cmd_scenarios)
+
+    p = sub.add_parser("evaluate", help="closed-loop benchmark of a driver over a suite")
+    p.add_argument("--driver", default="", help="expert, lane-follower (bc:RUN and ppo:RUN to come)")
+    p.add_argument("--suite", default="short")
+    p.add_argument("--split", default="test")
+    p.add_argument("--out", default="")
+    p.add_argument("--workers", type=int, default=2, help="worker processes")
+    p.add_argument("--limit", type=int, default=None, help="only the first N routes (smoke runs)")
+    p.add_argument(
+        "--compare", nargs=2, metavar=("A", "B"), help="paired DS comparison of two result folders"
+    )
+    p.set_defaults(fn=cmd_evaluate)
 
     p = sub.add_parser("bench", help="speed benchmarks")
     p.add_argument("what", choices=["world"])

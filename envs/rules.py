@@ -286,8 +286,12 @@ class Rules:
                 a.position[row] += delta / dist * step
                 a.heading[row] = float(np.arctan2(delta[1], delta[0]))
 
-    def traffic_limits(self, world: World, idm_rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(acceleration cap, making-way lateral offset, narrow flag) per IDM row."""
+    def traffic_limits(
+        self, world: World, idm_rows: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(acceleration cap, making-way lateral offset, narrow flag, blind flag) per IDM row.
+        An emergency vehicle at a junction (on an approach with a stop line, or inside) is
+        blind to the ego: it takes priority as CARLA's scripted adversary does."""
         a = world.actors
         cap = np.full(idm_rows.size, np.inf)
         if self.line_s.size:
@@ -302,7 +306,11 @@ class Rules:
                     continue
                 cap[k] = _idm_to_standstill(float(a.speed[row]), float(a.target_speed[row]), gap)
         narrow = a.kind[idm_rows] == _EV
-        return cap, self.way_offset[idm_rows], narrow
+        lanes = a.lane[idm_rows]
+        at_junction = self.is_connector[lanes] | (
+            (self.line_of_lane[lanes] >= 0) & (self.connectors.size > 0)
+        )
+        return cap, self.way_offset[idm_rows], narrow, narrow & at_junction
 
     def may_pass(self, world: World, row: int, line: int, gap: float) -> bool:
         """At a junction a car passes its line only with a grant (a grant commits it);

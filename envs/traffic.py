@@ -82,6 +82,7 @@ class Candidates:
 
     speed_limit: np.ndarray  # (M,) limit of each candidate's current lane (inf: exempt)
     width: np.ndarray  # (M,)
+    is_ego: np.ndarray | None = None  # (M,) for queries that do not see the ego
 
     def __post_init__(self) -> None:
         # per-candidate pieces of IDM that do not depend on the calling vehicle
@@ -153,13 +154,15 @@ def neighbours(
     who: np.ndarray,
     lane: np.ndarray,
     narrow: np.ndarray | None = None,
+    blind: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """highway-env's ``Road.neighbour_vehicles`` for each query (candidate ``who[q]``, lane ``lane[q]``).
 
     ``coord`` is ``lane_coordinates``. Returns candidate indices of the front and rear
     neighbour, -1 where there is none. Queries flagged ``narrow`` (an emergency vehicle
     squeezing past traffic that makes way; not in highway-env) ignore candidates whose body
-    does not overlap theirs sideways, with 0.5 m to spare.
+    does not overlap theirs sideways, with 0.5 m to spare. Queries flagged ``blind`` do not
+    see the ego (a scripted adversary, as CARLA's scenarios have).
     """
     q = who.shape[0]
     if q == 0 or coord.shape[0] == 0:
@@ -167,6 +170,8 @@ def neighbours(
     c = coord[:, lane].T  # (Q, M) copy
     rows = np.arange(q)
     c[rows, who] = np.nan  # a vehicle is not its own neighbour
+    if blind is not None and blind.any() and cand.is_ego is not None:
+        c[np.ix_(np.flatnonzero(blind), np.flatnonzero(cand.is_ego))] = np.nan
     if narrow is not None and narrow.any():
         k = np.flatnonzero(narrow)
         r_other = cand.r[:, lane[k]].T  # (K, M)
@@ -232,6 +237,7 @@ def decide(
     lat_offset: np.ndarray | None = None,
     acc_cap: np.ndarray | None = None,
     narrow: np.ndarray | None = None,
+    blind: np.ndarray | None = None,
 ) -> TrafficDecision:
     """One ``IDMVehicle.act`` for every IDM vehicle at once.
 
@@ -239,7 +245,8 @@ def decide(
     ``target_lane`` must already have been advanced past lane ends (``follow_road``).
     Beyond highway-env, for the rule-bearing actors (``envs/rules.py``): ``lat_offset`` (m,
     left of the lane centre) shifts the lateral controller's target, ``acc_cap`` bounds the
-    acceleration (stopping at lines), and ``narrow`` marks emergency vehicles squeezing past.
+    acceleration (stopping at lines), ``narrow`` marks emergency vehicles squeezing past and
+    ``blind`` those that do not see the ego.
     """
     target_before = target_lane
     target_lane = target_lane.copy()
@@ -250,7 +257,7 @@ def decide(
     coord = lane_coordinates(cand, lanes, connected)
 
     # IDM on the current lane; MOBIL reuses it as the vehicle's "acceleration if it stays".
-    front, rear = neighbours(cand, coord, idm, lane, narrow)
+    front, rear = neighbours(cand, coord, idm, lane, narrow, blind)
     acc_here = idm_acceleration(cand, lanes, idm, front, delta)
 
     # --- MOBIL, for vehicles not already changing lane, at the decision tick.
@@ -315,7 +322,9 @@ def decide(
     acc = acc_here
     moving = np.flatnonzero(lane != target_lane)
     if moving.size:
-        front_t, _ = neighbours(cand, coord, idm[moving], target_lane[moving])
+        front_t, _ = neighbours(
+            cand, coord, idm[moving], target_lane[moving], None, None if blind is None else blind[moving]
+        )
         acc_t = idm_acceleration(cand, lanes, idm[moving], front_t, delta[moving])
         acc = acc.copy()
         acc[moving] = np.minimum(acc[moving], acc_t)

@@ -189,10 +189,11 @@ class World:
                 ),
                 width=a.width[cand_rows],
             )
-            cap = narrow = None
+            cap = narrow = blind = None
             offset = a.lat_offset[idm_rows]  # a car's own offset (e.g. cutting over the centre line)
             if self.rules is not None:
-                cap, way_offset, narrow = self.rules.traffic_limits(self, idm_rows)
+                cap, way_offset, narrow, blind = self.rules.traffic_limits(self, idm_rows)
+                cand.is_ego = cand_rows == self.ego
                 offset = offset + way_offset
             decision = decide(
                 cand,
@@ -206,6 +207,7 @@ class World:
                 lat_offset=offset if offset.any() else None,
                 acc_cap=cap,
                 narrow=narrow,
+                blind=blind,
             )
             a.target_lane[idm_rows] = decision.target_lane
             a.timer[idm_rows] = decision.timer

@@ -26,6 +26,7 @@ all collisions, and the same keys per family.
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -114,7 +115,11 @@ def route_result(
     ds = rc * is_
     km = rc / 100.0 * length / 1000.0
     if km > 0:
-        nds = rc * float(np.prod([(NDS_SCALE * f) ** (n / km) for f, n in factors]) if factors else 1.0) * lane_factor
+        nds = (
+            rc
+            * float(np.prod([(NDS_SCALE * f) ** (n / km) for f, n in factors]) if factors else 1.0)
+            * lane_factor
+        )
     else:
         nds = 0.0
     post = [float(p["distance_m"]) for s in steps for p in s["post_crash_stops"]]
@@ -137,7 +142,10 @@ def route_result(
         post_crash_m=post,
         ended_by=ended,
         sim_time_s=float(last["t"]),
-        **rules,
+        red_lights=rules["red_lights"],
+        stop_signs=rules["stop_signs"],
+        failed_to_yield=rules["failed_to_yield"],
+        scenario_timeouts=rules["scenario_timeouts"],
     )
 
 
@@ -177,8 +185,9 @@ def _summary(results: list[RouteResult]) -> dict[str, Any]:
     }
 
 
-def paired_bootstrap(a: dict[tuple[str, int], float], b: dict[tuple[str, int], float], samples: int = 10_000,
-                     seed: int = 0) -> dict[str, float]:
+def paired_bootstrap(
+    a: Mapping[tuple[str, int], float], b: Mapping[tuple[str, int], float], samples: int = 10_000, seed: int = 0
+) -> dict[str, Any]:
     """Mean difference a - b over the shared (scenario, seed) pairs and its 95 % bootstrap
     interval (resampling pairs)."""
     keys = sorted(set(a) & set(b))

@@ -13,7 +13,7 @@ every other driver:
   the manoeuvre is kept;
 - oncoming cars cutting over the centre line: the path moves right, as far as the room to
   the road's edge allows;
-- emergency vehicles: within 90 m behind, it pulls 1.6 m right and slows to 2 m/s until the
+- emergency vehicles: within 90 m behind, it pulls 1.8 m right and slows to 2 m/s until the
   vehicle has passed; it does not enter a junction an emergency vehicle is about to cross.
 
 ``ExpertConfig(bypass=False, obey_rules=False, make_way=False)`` is the lane follower: IDM
@@ -50,9 +50,14 @@ class ExpertConfig:
     max_cruise: float = 72 / 3.6
     gap_margin_s: float = 2.0  # extra time the oncoming lane must stay clear
     gap_margin_m: float = 12.0
+    # privileged foresight: pedestrians about to enter the corridor, and the scripted
+    # triggers of pedestrians and cut-in cars (slow down before reaching them). This is the
+    # knowledge a rigid expert passes on to an imitator (the paper's insight 5).
+    foresight: bool = True
 
 
-LANE_FOLLOWER = ExpertConfig(bypass=False, obey_rules=False, make_way=False)
+LANE_FOLLOWER = ExpertConfig(bypass=False, obey_rules=False, make_way=False, foresight=False)
+TRIGGER_SPEED_MARGIN_M = 7.0  # trigger distances run centre to centre: two half cars and 2 m
 
 
 class Expert:
@@ -74,11 +79,13 @@ class Expert:
         s0 = world.route_s
         v = float(a.speed[e])
         cruise = min(self.cfg.cruise_factor * route.speed_limit_at(s0), self.cfg.max_cruise)
+        if self.cfg.foresight:
+            cruise = min(cruise, self._trigger_speed(world, s0))
         objects = self._objects(world, s0)
         shift = self._invading_shift(world, objects, s0)
         target_cap = cruise
         if self.cfg.make_way and self._emergency_behind(world, s0):
-            shift, target_cap = -1.6, 2.0
+            shift, target_cap = -1.8, 2.0
         if self.bypass is not None and s0 > self.bypass[1] + RAMP_OUT:
             self.bypass = None
         offsets = lambda s: self._offset(np.asarray(s, dtype=float), shift)  # noqa: E731
@@ -118,7 +125,9 @@ class Expert:
         hi = int(np.searchsorted(route.s, s0 + LOOK_AHEAD + 10.0))
         pts = route.points[lo:hi]
         if rows.size == 0 or pts.shape[0] < 2:
-            return {k: np.zeros(0) for k in ("row", "s", "d", "half_l", "half_w", "v_along", "still", "oncoming")}
+            return {
+                k: np.zeros(0) for k in ("row", "s", "d", "half_l", "half_w", "v_along", "still", "oncoming")
+            }
         d2 = ((a.position[rows, None, :] - pts[None, :, :]) ** 2).sum(-1)
         k = np.argmin(d2, axis=1)
         k = np.clip(k, 0, pts.shape[0] - 2)
@@ -162,11 +171,13 @@ class Expert:
         assert world.ego is not None
         half_w_ego = 0.5 * float(world.actors.width[world.ego])
         half_l_ego = 0.5 * float(world.actors.length[world.ego])
-        d_pred = objs["d"] + np.where(objs["walking"], objs["lateral_speed"] * 3.0, 0.0)
         off = offsets(objs["s"])
         reach = half_w_ego + objs["half_w"] + CORRIDOR_MARGIN
-        inside = (np.abs(objs["d"] - off) < reach) | (objs["walking"] & (np.sign(objs["d"] - off) != np.sign(d_pred - off)))
-        inside |= objs["walking"] & (np.abs(d_pred - off) < reach)
+        inside = np.abs(objs["d"] - off) < reach
+        if self.cfg.foresight:  # where walking pedestrians will be in 3 s
+            d_pred = objs["d"] + np.where(objs["walking"], objs["lateral_speed"] * 3.0, 0.0)
+            crosses = np.sign(objs["d"] - off) != np.sign(d_pred - off)
+            inside |= objs["walking"] & (crosses | (np.abs(d_pred - off) < reach))
         ahead = objs["s"] - objs["half_l"] > s0 + half_l_ego - 0.5
         block = inside & ahead & (objs["s"] < s0 + LOOK_AHEAD)
         if not block.any():
@@ -187,7 +198,9 @@ class Expert:
         intrusion = half_w_ego + CORRIDOR_MARGIN - (objs["d"][near] - objs["half_w"][near])
         return -float(np.clip(intrusion.max(), 0.0, 1.2))
 
-    def _maybe_start_bypass(self, world: World, objs: dict[str, np.ndarray], s0: float, cruise: float) -> None:
+    def _maybe_start_bypass(
+        self, world: World, objs: dict[str, np.ndarray], s0: float, cruise: float
+    ) -> None:
         assert world.route is not None and world.ego is not None
         half_w = 0.5 * float(world.actors.width[world.ego])
         block = objs["still"] & (np.abs(objs["d"]) < half_w + objs["half_w"] + CORRIDOR_MARGIN)
@@ -215,7 +228,7 @@ class Expert:
             if np.any(arrive < end + RAMP_OUT + self.cfg.gap_margin_m):
                 return  # oncoming traffic would meet us in the other lane: wait
         # nothing else may stand in the other lane along the manoeuvre
-        other = (np.abs(objs["d"] - BYPASS_OFFSET) < half_w + objs["half_w"] + CORRIDOR_MARGIN)
+        other = np.abs(objs["d"] - BYPASS_OFFSET) < half_w + objs["half_w"] + CORRIDOR_MARGIN
         other &= (objs["s"] > s0) & (objs["s"] < end + RAMP_OUT) & ~onc
         if other.any():
             return
@@ -271,6 +284,41 @@ class Expert:
             if line >= 0 and rules.line_s[line] - world._s[row, rules.line_lane[line]] < 50.0:
                 held.append(int(a.next_lane[row]))
         return any(conn == mine or rules._conflicting(mine, conn) for conn in held)
+
+    @staticmethod
+    def _trigger_speed(world: World, s0: float) -> float:
+        """A speed from which the ego can stop short of where a not yet fired pedestrian or
+        cut-in trigger will put its actor, read from the scenario's rules (privileged)."""
+        rules = world.rules
+        if rules is None:
+            return np.inf
+        best = np.inf
+        pending = [
+            (s, m)
+            for s, m, fired in zip(
+                rules.crossing_trigger_s,
+                [c.trigger_m for c in rules.spec.crossings],
+                rules.crossing_started,
+                strict=True,
+            )
+            if not fired
+        ]
+        pending += [
+            (s, m)
+            for s, m, fired in zip(
+                rules.cut_in_trigger_s,
+                [c.trigger_m for c in rules.spec.cut_ins],
+                rules.cut_in_started,
+                strict=True,
+            )
+            if not fired
+        ]
+        for trigger_s, trigger_m in pending:
+            ahead = trigger_s - s0  # to the point where it fires
+            if -1.0 < ahead < 40.0:
+                room = max(trigger_m - TRIGGER_SPEED_MARGIN_M, 0.0)
+                best = min(best, float(np.sqrt(2 * B_COMF * room)))
+        return best
 
     def _emergency_behind(self, world: World, s0: float) -> bool:
         assert world.route is not None

@@ -9,6 +9,6 @@ ego: {s: 10}
 vars:
   spot: {uniform: [70, 130]}
 actors:
-  - {kind: pedestrian, s: spot, lateral: -1, cross_m: 11, speed: {uniform: [1.0, 1.6]}, trigger_m: {uniform: [20, 35]}, tag: pedestrian}
+  - {kind: pedestrian, s: spot, lateral: -1, cross_m: 11, speed: {uniform: [1.4, 2.0]}, trigger_m: {uniform: [10, 18]}, tag: pedestrian}
 traffic:
   oncoming: {density: {uniform: [0.5, 2.0]}, speed_factor: 0.7}

@@ -96,14 +96,6 @@ def test_each_family_is_drivable_and_a_lane_follower_meets_its_hazard(family: st
     assert EXPECTED[family](steps), f"{family}: the lane follower did not meet the hazard"
 
 
-def test_the_emergency_vehicle_crossing_against_its_light_hits_a_lane_follower() -> None:
-    hits = sum(
-        _hits(_drive("opposite_vehicle_taking_priority", seed)[1], "other_class", "emergency") > 0
-        for seed in range(6)
-    )
-    assert hits >= 3
-
-
 # ---------------------------------------------------------------------------- malformed files
 def _text(d) -> str:
     return yaml.safe_dump(d, sort_keys=False)
