@@ -83,6 +83,22 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_collect(args: argparse.Namespace) -> int:
+    from plantrl.il_pretrain.collect import collect
+
+    result = collect(args.suite, args.split, Path(args.out), workers=args.workers, limit=args.limit)
+    print(json.dumps({k: round(v, 2) if isinstance(v, float) else v for k, v in result.items()}))
+    print(f"wrote {args.out}/index.json and {args.out}/shards/")
+    return 0
+
+
+def cmd_dataset(args: argparse.Namespace) -> int:
+    from plantrl.il_pretrain.collect import dataset_info
+
+    print(dataset_info(Path(args.dir)))
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     if args.what != "world":
         raise SystemExit(f"unknown benchmark {args.what!r}; known: world")
@@ -146,6 +162,19 @@ def build_parser() -> argparse.ArgumentParser:
         "--compare", nargs=2, metavar=("A", "B"), help="paired DS comparison of two result folders"
     )
     p.set_defaults(fn=cmd_evaluate)
+
+    p = sub.add_parser("collect", help="drive the expert over a suite split and record BC samples")
+    p.add_argument("--suite", default="short")
+    p.add_argument("--split", default="train")
+    p.add_argument("--out", required=True)
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--limit", type=int, default=None, help="only the first N routes")
+    p.set_defaults(fn=cmd_collect)
+
+    p = sub.add_parser("dataset", help="inspect a collected dataset")
+    p.add_argument("action", choices=["info"])
+    p.add_argument("dir")
+    p.set_defaults(fn=cmd_dataset)
 
     p = sub.add_parser("bench", help="speed benchmarks")
     p.add_argument("what", choices=["world"])

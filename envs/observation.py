@@ -97,20 +97,29 @@ def visible_rows(world: World) -> np.ndarray:
     return np.flatnonzero(ok)
 
 
+def token_rows(world: World, cfg: ObservationConfig) -> tuple[np.ndarray, int]:
+    """The actor rows behind the object tokens, nearest first, and how many were dropped
+    beyond ``max_objects``."""
+    assert world.ego is not None
+    a = world.actors
+    e = world.ego
+    rows = visible_rows(world)
+    xy = to_ego(a.position[rows], a.position[e], float(a.heading[e]))
+    keep = in_range(xy, cfg.object_range)
+    rows, xy = rows[keep], xy[keep]
+    order = np.argsort(np.hypot(xy[:, 0], xy[:, 1]), kind="stable")
+    dropped = max(0, order.size - cfg.max_objects)
+    return rows[order[: cfg.max_objects]], dropped
+
+
 def observe(world: World, cfg: ObservationConfig, last_collision_t: float | None) -> tuple[dict, int]:
     """Tokens for the ego, and the number of objects dropped beyond ``max_objects``."""
     assert world.ego is not None and world.route is not None
     a = world.actors
     e = world.ego
     pos, heading = a.position[e], float(a.heading[e])
-    rows = visible_rows(world)
+    rows, dropped = token_rows(world, cfg)
     xy = to_ego(a.position[rows], pos, heading)
-    keep = in_range(xy, cfg.object_range)
-    rows, xy = rows[keep], xy[keep]
-    order = np.argsort(np.hypot(xy[:, 0], xy[:, 1]), kind="stable")
-    dropped = max(0, order.size - cfg.max_objects)
-    order = order[: cfg.max_objects]
-    rows, xy = rows[order], xy[order]
     n = cfg.max_objects
     objects = np.zeros((n, 6), np.float32)
     classes = np.zeros(n, np.int64)

@@ -38,7 +38,8 @@ class Suite:
         if split not in SPLITS:
             raise ValueError(f"unknown split {split!r}; known: {list(SPLITS)}")
         n = self.per_scenario[split]
-        return [(scenario, SPLIT_BASE[split] + i) for scenario in self.scenarios for i in range(n)]
+        # round robin over the scenarios, so the first k pairs mix every family
+        return [(scenario, SPLIT_BASE[split] + i) for i in range(n) for scenario in self.scenarios]
 
 
 SUITES = {

@@ -186,7 +186,10 @@ def _summary(results: list[RouteResult]) -> dict[str, Any]:
 
 
 def paired_bootstrap(
-    a: Mapping[tuple[str, int], float], b: Mapping[tuple[str, int], float], samples: int = 10_000, seed: int = 0
+    a: Mapping[tuple[str, int], float],
+    b: Mapping[tuple[str, int], float],
+    samples: int = 10_000,
+    seed: int = 0,
 ) -> dict[str, Any]:
     """Mean difference a - b over the shared (scenario, seed) pairs and its 95 % bootstrap
     interval (resampling pairs)."""

@@ -9,10 +9,23 @@ from plantrl.eval.metrics import paired_bootstrap, route_result, summarise
 
 
 def _step(t, pct, length=200.0, driven=5.0, **kw):
-    base = {"t": t, "progress_pct": pct, "route_length_m": length, "driven_m": driven, "collisions": [],
-            "post_crash_stops": [], "red_lights": [], "stop_signs": [], "failed_to_yield": [],
-            "scenario_timeouts": [], "outside_lanes_pct": 0.0, "completed": False, "route_deviation": False,
-            "blocked": False, "timeout": False}
+    base = {
+        "t": t,
+        "progress_pct": pct,
+        "route_length_m": length,
+        "driven_m": driven,
+        "collisions": [],
+        "post_crash_stops": [],
+        "red_lights": [],
+        "stop_signs": [],
+        "failed_to_yield": [],
+        "scenario_timeouts": [],
+        "outside_lanes_pct": 0.0,
+        "completed": False,
+        "route_deviation": False,
+        "blocked": False,
+        "timeout": False,
+    }
     base.update(kw)
     return base
 
@@ -45,16 +58,29 @@ def test_penalties_multiply_and_standing_collisions_do_not_count() -> None:
 
 
 def test_emergency_and_layout_collisions_use_vehicle_and_static_factors() -> None:
-    r = route_result("s", "F", 1, [_step(1, 100, completed=True,
-                                         collisions=[_hit("emergency"), _hit("layout")])])
+    r = route_result(
+        "s", "F", 1, [_step(1, 100, completed=True, collisions=[_hit("emergency"), _hit("layout")])]
+    )
     assert np.isclose(r.is_, 0.6 * 0.65)
     assert r.collisions == {"vehicle": 1, "static": 1}
 
 
 def test_suite_summary_rates_and_families() -> None:
-    a = route_result("a", "A", 1, [_step(1, 100, driven=500.0, completed=True,
-                                         collisions=[_hit("vehicle")],
-                                         post_crash_stops=[{"distance_m": 4.0, "collision_t": 1}])])
+    a = route_result(
+        "a",
+        "A",
+        1,
+        [
+            _step(
+                1,
+                100,
+                driven=500.0,
+                completed=True,
+                collisions=[_hit("vehicle")],
+                post_crash_stops=[{"distance_m": 4.0, "collision_t": 1}],
+            )
+        ],
+    )
     b = route_result("b", "B", 1, [_step(1, 50, driven=500.0, stop_signs=[{"t": 1}])])
     s = summarise([a, b])
     assert np.isclose(s["ds"], (60.0 + 40.0) / 2)

@@ -9,8 +9,13 @@ from plantrl.eval.benchmark import run_route
 
 @pytest.mark.parametrize(
     "scenario, seed",
-    [("construction_obstacle", 300001), ("signalized_junction", 300001), ("opposite_vehicle_taking_priority", 300000),
-     ("pedestrian_crossing", 300002), ("emergency_vehicle_behind", 300003)],
+    [
+        ("construction_obstacle", 300001),
+        ("signalized_junction", 300001),
+        ("opposite_vehicle_taking_priority", 300000),
+        ("pedestrian_crossing", 300002),
+        ("emergency_vehicle_behind", 300003),
+    ],
 )
 def test_expert_drives_cleanly_where_the_lane_follower_fails(scenario: str, seed: int) -> None:
     expert = run_route("expert", scenario, seed)

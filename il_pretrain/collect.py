@@ -1,0 +1,263 @@
+"""Expert data collection: drive the expert over a suite split and record, per decision,
+PlanT's inputs and the labels behaviour cloning needs.
+
+Per sample (arrays in one ``.npz`` shard per route, ``N`` = max objects):
+
+- inputs: ``objects`` (N, 6), ``object_class`` (N,), ``route`` (20, 2), ``speed_limit`` (1,)
+  exactly as the env observes them (never a map raster: rasters are re-cut from the scene);
+- ``waypoints`` (8, 2): the ego's actual future positions 0.25 .. 2.0 s later, in the ego
+  frame of the sample (so the last 8 decisions of a route give no sample);
+- ``path`` (20, 2): the expert's path (its possibly shifted route, 0 .. 19 m), ego frame;
+- ``target_speed`` (): the expert's target speed;
+- ``forecast`` (N, 4) and ``forecast_mask`` (N,): each token's object 0.25 s later (x, y,
+  yaw in the sample's ego frame, speed), matched by actor id; mask 0 where it is gone;
+- what recovery augmentation needs (it is applied in the loader): the tokens are in the ego
+  frame, so a shift and a rotation of the frame transform inputs and labels together;
+- metadata: ``step``, and per shard the scenario, seed and a hash of the env config.
+
+Filtering as in the paper: a route the expert did not solve (``success`` false) keeps no
+samples, and samples whose decision had a collision while the ego stood are dropped.
+
+Storage: each route's shard is written to a temporary file and renamed, and ``index.json``
+(also atomic) lists every route done, kept or not. A killed collection resumes with the
+routes not in the index; a shard without an index entry is redone, so no sample is lost or
+doubled.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import io
+import json
+import multiprocessing as mp
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from plantrl import atomic
+from plantrl.envs.controllers import N_WAYPOINTS
+from plantrl.envs.geometry import to_ego, wrap_angle
+from plantrl.envs.suites import get_suite
+from plantrl.eval.metrics import route_result
+
+FORMAT_VERSION = 1
+INPUT_KEYS = ("objects", "object_class", "route", "speed_limit")
+
+
+def config_hash(config: dict[str, Any]) -> str:
+    return hashlib.sha256(json.dumps(config, sort_keys=True, default=str).encode()).hexdigest()[:12]
+
+
+def collect_route(scenario: str, seed: int) -> dict[str, Any]:
+    """Drive the expert over one route; returns its arrays (empty if filtered) and a summary."""
+    from plantrl.envs.env import PlanTDrivingEnv
+    from plantrl.envs.observation import token_rows
+    from plantrl.envs.scenario import load
+    from plantrl.il_pretrain.expert import Expert
+
+    config = {"scenario": scenario}
+    env = PlanTDrivingEnv(config)
+    obs, _ = env.reset(seed=seed)
+    expert = Expert()
+    world = env.world
+    assert world is not None and world.ego is not None
+    rec: dict[str, list] = {k: [] for k in (*INPUT_KEYS, "path", "target_speed", "standing_hit")}
+    poses, token_ids, id_pose = [], [], []
+    steps = []
+    while True:
+        a, e = world.actors, world.ego
+        rows, _ = token_rows(world, env.cfg.observation)
+        token_ids.append(a.id[rows].copy())
+        id_pose.append(
+            {
+                int(a.id[r]): (a.position[r].copy(), float(a.heading[r]), float(a.speed[r]))
+                for r in np.flatnonzero(a.alive)
+            }
+        )
+        poses.append((a.position[e].copy(), float(a.heading[e])))
+        plan = expert.plan(world)
+        for k in INPUT_KEYS:
+            rec[k].append(obs[k])
+        rec["path"].append(plan.path.astype(np.float32))
+        rec["target_speed"].append(np.float32(plan.target_speed))
+        obs, _, terminated, truncated, info = env.step(plan.to_action())
+        steps.append(info["events"])
+        rec["standing_hit"].append(any(c["ego_standing"] for c in info["events"]["collisions"]))
+        if terminated or truncated:
+            break
+    assert world.tracker is not None
+    result = route_result(scenario, load(scenario).family, seed, steps, world.tracker.unstopped_crashes())
+    n_obj = env.cfg.observation.max_objects
+    keep = [i for i in range(len(steps) - N_WAYPOINTS) if not rec["standing_hit"][i]]
+    arrays: dict[str, np.ndarray] = {}
+    if result.success and keep:
+        wps, fc, mask = [], [], []
+        for i in keep:
+            pos, heading = poses[i]
+            future = np.array([poses[i + k][0] for k in range(1, N_WAYPOINTS + 1)])
+            wps.append(to_ego(future, pos, heading).astype(np.float32))
+            f = np.zeros((n_obj, 4), np.float32)
+            m = np.zeros(n_obj, np.float32)
+            for slot, actor in enumerate(token_ids[i]):
+                nxt = id_pose[i + 1].get(int(actor))
+                if nxt is not None:
+                    f[slot, :2] = to_ego(nxt[0], pos, heading)
+                    f[slot, 2] = wrap_angle(nxt[1] - heading)
+                    f[slot, 3] = nxt[2]
+                    m[slot] = 1.0
+            fc.append(f)
+            mask.append(m)
+        for k in INPUT_KEYS:
+            arrays[k] = np.stack([rec[k][i] for i in keep])
+        arrays["path"] = np.stack([rec["path"][i] for i in keep])
+        arrays["target_speed"] = np.array([rec["target_speed"][i] for i in keep], np.float32)
+        arrays["waypoints"] = np.stack(wps)
+        arrays["forecast"] = np.stack(fc)
+        arrays["forecast_mask"] = np.stack(mask)
+        arrays["step"] = np.array(keep, np.int32)
+    summary = {
+        "scenario": scenario,
+        "family": result.family,
+        "seed": seed,
+        "success": result.success,
+        "ds": result.ds,
+        "decisions": len(steps),
+        "samples": int(len(arrays.get("step", []))),
+        "config_hash": config_hash(dataclasses.asdict(env.cfg)),
+    }
+    return {"arrays": arrays, "summary": summary}
+
+
+def _worker(job: tuple[str, int]) -> dict[str, Any]:
+    return collect_route(*job)
+
+
+def shard_name(scenario: str, seed: int) -> str:
+    return f"{scenario}__{seed}.npz"
+
+
+def _npz_bytes(arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> bytes:
+    buf = io.BytesIO()
+    payload: dict[str, Any] = {**arrays, "meta": np.array(json.dumps(meta))}
+    np.savez_compressed(buf, **payload)
+    return buf.getvalue()
+
+
+def read_index(out_dir: Path) -> dict[str, Any]:
+    path = Path(out_dir) / "index.json"
+    if not path.exists():
+        return {"format_version": FORMAT_VERSION, "routes": {}}
+    index = json.loads(path.read_text())
+    if index.get("format_version") != FORMAT_VERSION:
+        raise ValueError(
+            f"{path}: dataset format {index.get('format_version')}, this plantrl reads {FORMAT_VERSION}"
+        )
+    return index
+
+
+def collect(
+    suite: str, split: str, out_dir: Path, workers: int = 2, limit: int | None = None
+) -> dict[str, Any]:
+    if split == "probe":
+        raise ValueError("probe seeds are for the insight probes only, never for data collection")
+    pairs = get_suite(suite).pairs(split)
+    if limit is not None:
+        pairs = pairs[:limit]
+    out_dir = Path(out_dir)
+    (out_dir / "shards").mkdir(parents=True, exist_ok=True)
+    for tmp in (out_dir / "shards").glob(".*.tmp"):
+        tmp.unlink()  # left by a kill mid-write
+    index = read_index(out_dir)
+    todo = [(s, seed) for s, seed in pairs if shard_name(s, seed) not in index["routes"]]
+    start = time.perf_counter()
+    new_samples = 0
+    with tqdm(total=len(pairs), initial=len(pairs) - len(todo), desc="collect", unit="route") as bar:
+
+        def record(out: dict[str, Any]) -> None:
+            nonlocal new_samples
+            s = out["summary"]
+            name = shard_name(s["scenario"], s["seed"])
+            if out["arrays"]:
+                atomic.write_bytes(out_dir / "shards" / name, _npz_bytes(out["arrays"], s))
+            index["routes"][name] = s
+            atomic.write_json(out_dir / "index.json", index)
+            new_samples += s["samples"]
+            bar.update(1)
+            bar.set_postfix(samples=sum(r["samples"] for r in index["routes"].values()))
+
+        if workers > 1 and len(todo) > 1:
+            with mp.get_context("fork").Pool(workers) as pool:
+                for out in pool.imap_unordered(_worker, todo):
+                    record(out)
+        else:
+            for job in todo:
+                record(_worker(job))
+    elapsed = time.perf_counter() - start
+    routes = index["routes"].values()
+    return {
+        "routes": len(index["routes"]),
+        "kept_routes": sum(1 for r in routes if r["samples"]),
+        "samples": sum(r["samples"] for r in routes),
+        "new_samples": new_samples,
+        "seconds": elapsed,
+        "samples_per_s": new_samples / elapsed if elapsed > 0 else 0.0,
+    }
+
+
+def load_shards(out_dir: Path) -> dict[str, np.ndarray]:
+    """Every kept sample of a dataset, concatenated (with ``seed`` and ``scenario_id``)."""
+    out_dir = Path(out_dir)
+    if not (out_dir / "index.json").exists():
+        raise FileNotFoundError(
+            f"{out_dir}: not a plantrl dataset (no index.json); run plantrl collect --out {out_dir}"
+        )
+    index = read_index(out_dir)
+    parts: dict[str, list[np.ndarray]] = {}
+    scenarios = sorted({r["scenario"] for r in index["routes"].values()})
+    for name, r in sorted(index["routes"].items()):
+        if not r["samples"]:
+            continue
+        with np.load(out_dir / "shards" / name) as z:
+            n = int(z["step"].shape[0])
+            for key in z.files:
+                if key != "meta":
+                    parts.setdefault(key, []).append(z[key])
+            parts.setdefault("seed", []).append(np.full(n, r["seed"], np.int64))
+            parts.setdefault("scenario_id", []).append(np.full(n, scenarios.index(r["scenario"]), np.int64))
+    if not parts:
+        raise ValueError(f"{out_dir}: the dataset holds no samples")
+    return {k: np.concatenate(v) for k, v in parts.items()}
+
+
+def dataset_info(out_dir: Path) -> str:
+    index = read_index(Path(out_dir))
+    routes = list(index["routes"].values())
+    if not routes:
+        return f"{out_dir}: empty dataset"
+    data = load_shards(Path(out_dir))
+    n = data["step"].shape[0]
+    mix: dict[str, int] = {}
+    for r in routes:
+        mix[r["family"]] = mix.get(r["family"], 0) + r["samples"]
+    size = sum(p.stat().st_size for p in (Path(out_dir) / "shards").glob("*.npz"))
+    ts = data["target_speed"]
+    wp_end = np.linalg.norm(data["waypoints"][:, -1], axis=1)
+    lines = [
+        f"dataset {out_dir}: {n} samples from {sum(1 for r in routes if r['samples'])} of {len(routes)} "
+        f"routes ({size / 2**20:.1f} MiB)",
+        f"target speed m/s: mean {ts.mean():.2f}, p10 {np.percentile(ts, 10):.2f}, "
+        f"p90 {np.percentile(ts, 90):.2f}, stopped (< 0.5) {100 * np.mean(ts < 0.5):.1f} %",
+        f"distance to the last waypoint m: mean {wp_end.mean():.2f}, max {wp_end.max():.2f}",
+        f"path lateral offset at 19 m: mean |y| {np.abs(data['path'][:, -1, 1]).mean():.2f} m",
+        f"objects per sample: mean {(data['object_class'] > 0).sum(axis=1).mean():.1f}",
+        "scenario mix (samples):",
+    ]
+    lines += [f"  {fam:32s} {count:7d}" for fam, count in sorted(mix.items())]
+    dropped = [r for r in routes if not r["samples"]]
+    if dropped:
+        lines.append(f"routes dropped (expert did not solve them): {len(dropped)}")
+    return "\n".join(lines)

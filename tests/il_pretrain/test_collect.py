@@ -1,0 +1,100 @@
+"""Expert data collection: labels, filtering, atomic shards, resume after a real kill."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from plantrl.il_pretrain.collect import collect, collect_route, dataset_info, load_shards
+
+
+def test_labels_are_consistent_with_the_driven_trajectory() -> None:
+    out = collect_route("pedestrian_crossing", 100000)
+    a, s = out["arrays"], out["summary"]
+    assert s["success"] and s["samples"] == len(a["step"]) == s["decisions"] - 8
+    assert (
+        a["objects"].shape[1:] == (40, 6)
+        and a["waypoints"].shape[1:] == (8, 2)
+        and a["path"].shape[1:] == (20, 2)
+    )
+    # waypoints are the ego's future positions: 0.25 s apart, so consecutive distances ~ speed / 4
+    step = np.linalg.norm(np.diff(a["waypoints"], axis=1), axis=2)
+    assert np.all(step < 20.0 * 0.25 + 0.2)
+    # a moving sample's first waypoint lies ahead of the ego
+    moving = a["target_speed"] > 2.0
+    assert np.all(a["waypoints"][moving, 0, 0] > 0)
+    # forecasts are masked where present, and near the current token (0.25 s of motion)
+    present = a["forecast_mask"] > 0
+    assert present.any()
+    jump = np.linalg.norm(a["forecast"][..., :2] - a["objects"][..., :2], axis=-1)[present]
+    assert np.percentile(jump, 95) < 6.0
+
+
+def test_unsolved_routes_keep_no_samples(monkeypatch: pytest.MonkeyPatch) -> None:
+    import plantrl.il_pretrain.collect as c
+    from plantrl.eval import metrics
+
+    real = metrics.route_result
+
+    def failing(*args, **kwargs):
+        r = real(*args, **kwargs)
+        r.success = False
+        return r
+
+    monkeypatch.setattr(c, "route_result", failing)
+    out = c.collect_route("construction_obstacle", 100000)
+    assert out["arrays"] == {} and out["summary"]["samples"] == 0
+
+
+def _index_routes(d: Path) -> int:
+    p = d / "index.json"
+    return len(json.loads(p.read_text())["routes"]) if p.exists() else 0
+
+
+def test_a_killed_collection_resumes_without_loss_or_duplicates(tmp_path: Path) -> None:
+    fresh = collect("short", "train", tmp_path / "fresh", workers=1, limit=6)
+    killed = tmp_path / "killed"
+    cmd = [
+        sys.executable,
+        "-m",
+        "plantrl.cli",
+        "collect",
+        "--split",
+        "train",
+        "--out",
+        str(killed),
+        "--workers",
+        "1",
+        "--limit",
+        "6",
+    ]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 60
+    while _index_routes(killed) < 2 and time.time() < deadline:
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    done_before = _index_routes(killed)
+    assert 2 <= done_before < 6, "the kill must land mid-collection"
+    resumed = collect("short", "train", killed, workers=1, limit=6)
+    assert resumed["routes"] == 6 and resumed["samples"] == fresh["samples"]
+    a, b = load_shards(tmp_path / "fresh"), load_shards(killed)
+    assert a["objects"].shape == b["objects"].shape
+    assert np.array_equal(np.sort(a["seed"]), np.sort(b["seed"]))
+    assert not list((killed / "shards").glob(".*.tmp"))
+    assert f"{fresh['samples']} samples from {fresh['kept_routes']} of 6 routes" in dataset_info(killed)
+
+
+def test_probe_seeds_and_missing_datasets_are_refused(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="probe seeds"):
+        collect("short", "probe", tmp_path / "p")
+    with pytest.raises(FileNotFoundError, match="not a plantrl dataset"):
+        load_shards(tmp_path / "nothing")
