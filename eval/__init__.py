@@ -1,1 +1,1 @@
-"""See ARCHITECTURE.md for what this package owns."""
+"""Metrics, drivers and the closed-loop benchmark; (next) the insight probes and the report."""

@@ -1,1 +1,1 @@
-"""See ARCHITECTURE.md for what this package owns."""
+"""The privileged expert, expert data collection and (next) behaviour cloning."""

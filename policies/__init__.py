@@ -1,1 +1,1 @@
-"""See ARCHITECTURE.md for what this package owns."""
+"""PlanT 2.0 and its stable-baselines3 policy wrapper (not built yet)."""

@@ -1,1 +1,1 @@
-"""See ARCHITECTURE.md for what this package owns."""
+"""Reward terms and PPO fine-tuning (not built yet)."""

@@ -2,7 +2,8 @@ name: long_route
 family: LongRoute
 description: >
   About 1.35 km of two-way road through two bends that chains a construction site, an
-  accident, a pedestrian crossing, a parking cut-in and a parked obstacle.
+  accident, a pedestrian crossing, a parked obstacle and a parking cut-in (last, so the car
+  that cuts in drives off the map instead of queueing behind the parked obstacle).
 duration_s: 240
 speed_limit_kmh: 50
 road:
@@ -14,8 +15,8 @@ vars:
   site: {uniform: [200, 260]}
   crash: {uniform: [480, 540]}
   walk: {uniform: [760, 820]}
-  cut: {uniform: [980, 1020]}
-  parked: {uniform: [1180, 1230]}
+  parked: {uniform: [980, 1020]}
+  cut: {uniform: [1180, 1230]}
 actors:
   - {kind: warning_sign, s: site, tag: construction}
   - {kind: cone, s: site + 6, count: 6, spacing: 2.5, zigzag: 0.6, tag: construction}
