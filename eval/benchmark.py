@@ -14,7 +14,6 @@ mean DS difference with a bootstrap 95 % interval.
 from __future__ import annotations
 
 import json
-import multiprocessing as mp
 import os
 from pathlib import Path
 from typing import Any
@@ -24,6 +23,7 @@ from tqdm import tqdm
 from plantrl import atomic
 from plantrl.envs.suites import get_suite
 from plantrl.eval.metrics import RouteResult, paired_bootstrap, route_result, summarise
+from plantrl.parallel import run_jobs
 
 
 def run_route(driver_spec: str, scenario: str, seed: int) -> dict[str, Any]:
@@ -93,13 +93,8 @@ def evaluate(
             os.fsync(f.fileno())
             bar.update(1)
 
-        if workers > 1 and len(todo) > 1:
-            with mp.get_context("fork").Pool(workers) as pool:
-                for r in pool.imap_unordered(_worker, todo):
-                    record(r)
-        else:
-            for job in todo:
-                record(_worker(job))
+        for r in run_jobs(_worker, todo, workers):
+            record(r)
     results = [RouteResult.from_dict(done[p]) for p in pairs]
     summary = summarise(results)
     summary.update({"driver": driver_spec, "suite": suite, "split": split})

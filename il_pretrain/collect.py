@@ -30,7 +30,6 @@ import dataclasses
 import hashlib
 import io
 import json
-import multiprocessing as mp
 import time
 from pathlib import Path
 from typing import Any
@@ -43,6 +42,7 @@ from plantrl.envs.controllers import N_WAYPOINTS
 from plantrl.envs.geometry import to_ego, wrap_angle
 from plantrl.envs.suites import get_suite
 from plantrl.eval.metrics import route_result
+from plantrl.parallel import run_jobs
 
 FORMAT_VERSION = 1
 INPUT_KEYS = ("objects", "object_class", "route", "speed_limit")
@@ -189,13 +189,8 @@ def collect(
             bar.update(1)
             bar.set_postfix(samples=sum(r["samples"] for r in index["routes"].values()))
 
-        if workers > 1 and len(todo) > 1:
-            with mp.get_context("fork").Pool(workers) as pool:
-                for out in pool.imap_unordered(_worker, todo):
-                    record(out)
-        else:
-            for job in todo:
-                record(_worker(job))
+        for out in run_jobs(_worker, todo, workers):
+            record(out)
     elapsed = time.perf_counter() - start
     routes = index["routes"].values()
     return {

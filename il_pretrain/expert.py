@@ -293,26 +293,23 @@ class Expert:
         if rules is None:
             return np.inf
         best = np.inf
-        pending = [
-            (s, m)
-            for s, m, fired in zip(
+        pending: list[tuple[float, float]] = []
+        for fire_at, trigger_m, fired in (
+            *zip(
                 rules.crossing_trigger_s,
                 [c.trigger_m for c in rules.spec.crossings],
                 rules.crossing_started,
                 strict=True,
-            )
-            if not fired
-        ]
-        pending += [
-            (s, m)
-            for s, m, fired in zip(
+            ),
+            *zip(
                 rules.cut_in_trigger_s,
                 [c.trigger_m for c in rules.spec.cut_ins],
                 rules.cut_in_started,
                 strict=True,
-            )
-            if not fired
-        ]
+            ),
+        ):
+            if not fired:
+                pending.append((fire_at, trigger_m))
         for trigger_s, trigger_m in pending:
             ahead = trigger_s - s0  # to the point where it fires
             if -1.0 < ahead < 40.0:
