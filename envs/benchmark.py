@@ -144,7 +144,8 @@ def env_memory_bytes(seed: int = 0) -> int:
     env = PlanTDrivingEnv(scene_factory=scene40)
     env.reset(seed=seed)
     for _ in range(4):
-        env.step(route_plan(env.world, 8.0).to_action())  # type: ignore[arg-type]
+        assert env.world is not None
+        env.step(route_plan(env.world, 8.0).to_action())
     after = tracemalloc.get_traced_memory()[0]
     tracemalloc.stop()
     del env

@@ -230,7 +230,7 @@ def add_actor(
     def fn(scene: Scene) -> None:
         table = _table(scene)
         lane, s_local = locate(table, scene.route_lanes, s + scene.route_start_s)
-        row = add_static(
+        add_static(
             scene.actors,
             table,
             Kind[kind.upper()],
@@ -240,7 +240,6 @@ def add_actor(
             yaw=np.radians(yaw_deg),
             tag=tag,
         )
-        del row
 
     return Perturbation(f"add({kind}, s={s:g}, lat={lateral:g})", fn)
 

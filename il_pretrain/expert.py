@@ -88,7 +88,10 @@ class Expert:
             shift, target_cap = -1.8, 2.0
         if self.bypass is not None and s0 > self.bypass[1] + RAMP_OUT:
             self.bypass = None
-        offsets = lambda s: self._offset(np.asarray(s, dtype=float), shift)  # noqa: E731
+
+        def offsets(s: np.ndarray) -> np.ndarray:  # the path's lateral offset along the route
+            return self._offset(np.asarray(s, dtype=float), shift)
+
         gap, v_front = self._leader(world, objects, s0, offsets)
         if self.cfg.bypass and self.bypass is None and gap < 40.0:
             self._maybe_start_bypass(world, objects, s0, cruise)
