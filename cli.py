@@ -99,6 +99,31 @@ def cmd_dataset(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_train_bc(args: argparse.Namespace) -> int:
+    from plantrl.il_pretrain.bc import BCConfig, train_bc
+
+    cfg = BCConfig(
+        preset=args.preset,
+        epochs=args.epochs,
+        budget_min=args.budget_min,
+        seed=args.seed,
+        batch_size=args.batch_size,
+    )
+    result = train_bc(Path(args.data), Path(args.out), cfg)
+    print(json.dumps({k: round(v, 4) if isinstance(v, float) else v for k, v in result.items()}))
+    print(f"wrote {args.out}/model.pt, {args.out}/config.json, {args.out}/tb/")
+    return 0
+
+
+def cmd_pipeline(args: argparse.Namespace) -> int:
+    from plantrl.pipeline import run_pipeline
+
+    result = run_pipeline(args.preset, Path(args.out))
+    print(json.dumps(result["eval"], indent=2))
+    print(f"wrote {args.out}/report.md, {args.out}/pipeline.json, {args.out}/eval/*/summary.json")
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     if args.what != "world":
         raise SystemExit(f"unknown benchmark {args.what!r}; known: world")
@@ -175,6 +200,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("action", choices=["info"])
     p.add_argument("dir")
     p.set_defaults(fn=cmd_dataset)
+
+    p = sub.add_parser("train-bc", help="behaviour cloning of PlanT 2.0 on collected expert data")
+    p.add_argument("--data", required=True)
+    p.add_argument("--out", required=True)
+    p.add_argument("--preset", default="cpu", help="tiny, quick, cpu or paper")
+    p.add_argument("--epochs", type=int, default=None, help="default: as many as fit in --budget-min")
+    p.add_argument("--budget-min", type=float, default=25.0, help="training time budget in minutes")
+    p.add_argument("--batch-size", type=int, default=128)
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(fn=cmd_train_bc)
+
+    p = sub.add_parser("pipeline", help="collect -> train-bc -> evaluate, resumable stage by stage")
+    p.add_argument("--preset", default="quick", help="smoke, quick or cpu")
+    p.add_argument("--out", default="out/pipeline")
+    p.set_defaults(fn=cmd_pipeline)
 
     p = sub.add_parser("bench", help="speed benchmarks")
     p.add_argument("what", choices=["world"])

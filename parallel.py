@@ -9,9 +9,11 @@ from typing import Any
 
 def run_jobs(fn: Callable[[Any], Any], jobs: Sequence[Any], workers: int) -> Iterator[Any]:
     """``fn(job)`` for every job, in completion order; in-process when one worker suffices.
-    ``fn`` must be a module-level function (it is sent to forked workers)."""
+
+    Workers are spawned, not forked: a fork after torch has started its thread pool can
+    hang the child. ``fn`` must be a module-level function."""
     if workers > 1 and len(jobs) > 1:
-        with mp.get_context("fork").Pool(workers) as pool:
+        with mp.get_context("spawn").Pool(workers) as pool:
             yield from pool.imap_unordered(fn, jobs)
     else:
         for job in jobs:

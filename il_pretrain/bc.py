@@ -1,0 +1,327 @@
+"""Behaviour cloning of PlanT 2.0 on expert data, with the PlanT 2.0 recipe (FACTS.md):
+
+- losses: L1 on waypoints x1, L1 on the path x5, two-hot cross-entropy on target speed x1
+  (PATH representation), forecasting cross-entropy x1 (each object's binned pose and speed
+  0.25 s later, masked where the object is gone);
+- AdamW (lr 1e-4, betas 0.9 / 0.95, weight decay 0.1), batch 128, gradient clip 1.0, the
+  learning rate x0.1 over the last 1/30 of the steps;
+- recovery augmentation in the loader: with probability 0.5 the ego frame is shifted
+  laterally (uniform +-1 m) and rotated (uniform +-5 deg); tokens and labels move with it;
+- validation on a held-out 10 % of the routes (whole (scenario, seed) episodes).
+
+The paper's 30 epochs over 500k samples do not fit 2 cores, so the number of epochs follows
+a time budget: the first steps are timed and the epochs that fit are fixed in the run's
+config before training starts, so a resumed run follows the same curve.
+
+A run folder holds ``config.json`` (resolved), ``tb/`` (TensorBoard: ``bc/`` per loss term,
+learning rate, samples/s, validation), ``state.pt`` (resume: model, optimizer, step, RNG),
+``model.pt`` (the PlanT checkpoint that ``evaluate --driver bc:RUN`` reads) after every epoch.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import json
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+from tqdm import tqdm
+
+from plantrl import atomic
+from plantrl.il_pretrain.collect import load_shards
+from plantrl.policies import checkpoint
+from plantrl.policies.plant import FORECAST_BINS, SPEED_BINS, PlanT, preset
+
+INPUTS = ("objects", "object_class", "route", "speed_limit")
+LABELS = ("waypoints", "path", "target_speed", "forecast", "forecast_mask")
+
+
+@dataclass(frozen=True)
+class BCConfig:
+    preset: str = "cpu"
+    lr: float = 1e-4
+    betas: tuple[float, float] = (0.9, 0.95)
+    weight_decay: float = 0.1
+    batch_size: int = 128
+    grad_clip: float = 1.0
+    epochs: int | None = None  # None: as many as fit in the time budget
+    budget_min: float = 25.0
+    augment_prob: float = 0.5
+    shift_m: float = 1.0
+    yaw_deg: float = 5.0
+    w_waypoints: float = 1.0
+    w_path: float = 5.0
+    w_speed: float = 1.0
+    w_forecast: float = 1.0
+    val_fraction: float = 0.1
+    seed: int = 0
+    threads: int = 2
+
+    def __post_init__(self) -> None:
+        if self.batch_size < 1 or (self.epochs is not None and self.epochs < 1) or self.budget_min <= 0:
+            raise ValueError("BCConfig: batch_size and epochs must be >= 1 and budget_min > 0")
+        if not 0 <= self.augment_prob <= 1 or not 0 < self.val_fraction < 1:
+            raise ValueError("BCConfig: augment_prob must be in [0, 1] and val_fraction in (0, 1)")
+
+
+# ---------------------------------------------------------------------------- data
+def to_tensors(data: dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
+    out = {}
+    for k in (*INPUTS, *LABELS):
+        v = torch.from_numpy(np.ascontiguousarray(data[k]))
+        out[k] = v.long() if k in ("object_class", "speed_limit") else v.float()
+    return out
+
+
+def augment(
+    batch: dict[str, torch.Tensor], prob: float, shift_m: float, yaw_deg: float, gen: torch.Generator
+) -> dict[str, torch.Tensor]:
+    """Recovery augmentation: move the ego frame by a lateral shift and a rotation, for a
+    random part of the batch; every input and label is re-expressed in the new frame."""
+    b = batch["objects"].shape[0]
+    on = torch.rand(b, generator=gen) < prob
+    dy = (torch.rand(b, generator=gen) * 2 - 1) * shift_m * on
+    phi = (torch.rand(b, generator=gen) * 2 - 1) * math.radians(yaw_deg) * on
+    c, s = torch.cos(phi), torch.sin(phi)
+
+    def move(pts: torch.Tensor) -> torch.Tensor:  # (B, ..., 2): p' = R(-phi) (p - (0, dy))
+        x = pts[..., 0]
+        y = pts[..., 1] - dy.view(b, *([1] * (pts.dim() - 2)))
+        cc, ss = c.view(b, *([1] * (pts.dim() - 2))), s.view(b, *([1] * (pts.dim() - 2)))
+        return torch.stack([cc * x + ss * y, -ss * x + cc * y], dim=-1)
+
+    out = dict(batch)
+    objects = batch["objects"].clone()
+    real = (batch["object_class"] > 0).unsqueeze(-1)
+    objects[..., :2] = torch.where(real, move(objects[..., :2]), objects[..., :2])
+    objects[..., 2] = torch.where(real[..., 0], _wrap(objects[..., 2] - phi.view(b, 1)), objects[..., 2])
+    out["objects"] = objects
+    for key in ("route", "waypoints", "path"):
+        out[key] = move(batch[key])
+    forecast = batch["forecast"].clone()
+    forecast[..., :2] = move(forecast[..., :2])
+    forecast[..., 2] = _wrap(forecast[..., 2] - phi.view(b, 1))
+    out["forecast"] = forecast
+    return out
+
+
+def _wrap(a: torch.Tensor) -> torch.Tensor:
+    return torch.remainder(a + math.pi, 2 * math.pi) - math.pi
+
+
+# ---------------------------------------------------------------------------- losses
+def two_hot(speed: torch.Tensor) -> torch.Tensor:
+    """Two-hot target over SPEED_BINS for each speed (B,) -> (B, bins)."""
+    bins = torch.tensor(SPEED_BINS, dtype=speed.dtype)
+    v = speed.clamp(bins[0], bins[-1])
+    hi = torch.searchsorted(bins, v.contiguous()).clamp(1, len(SPEED_BINS) - 1)
+    lo = hi - 1
+    w = (v - bins[lo]) / (bins[hi] - bins[lo])
+    target = torch.zeros(speed.shape[0], len(SPEED_BINS), dtype=speed.dtype)
+    target.scatter_(1, lo.unsqueeze(1), (1 - w).unsqueeze(1))
+    target.scatter_add_(1, hi.unsqueeze(1), w.unsqueeze(1))
+    return target
+
+
+def bin_index(x: torch.Tensor, n: int, lo: float, hi: float) -> torch.Tensor:
+    return ((x - lo) / (hi - lo) * n).floor().long().clamp(0, n - 1)
+
+
+def bc_losses(
+    model: PlanT, out: dict[str, torch.Tensor], batch: dict[str, torch.Tensor], cfg: BCConfig
+) -> dict[str, torch.Tensor]:
+    terms: dict[str, torch.Tensor] = {}
+    if model.cfg.has_waypoints:
+        terms["waypoints_l1"] = (out["waypoints"] - batch["waypoints"]).abs().mean()
+    if model.cfg.has_path:
+        terms["path_l1"] = (out["path"] - batch["path"]).abs().mean()
+    if "speed_logits" in out:
+        target = two_hot(batch["target_speed"])
+        terms["speed_ce"] = -(target * torch.log_softmax(out["speed_logits"], -1)).sum(-1).mean()
+    if model.cfg.forecast:
+        mask = batch["forecast_mask"]
+        ce = torch.zeros((), dtype=mask.dtype)
+        for k, (name, (n, lo, hi)) in enumerate(FORECAST_BINS.items()):
+            target = bin_index(batch["forecast"][..., k], n, lo, hi)
+            logits = out[f"forecast_{name}"]
+            per = nn.functional.cross_entropy(logits.reshape(-1, n), target.reshape(-1), reduction="none")
+            ce = ce + (per * mask.reshape(-1)).sum() / mask.sum().clamp_min(1.0)
+        terms["forecast_ce"] = ce
+    weights = {
+        "waypoints_l1": cfg.w_waypoints,
+        "path_l1": cfg.w_path,
+        "speed_ce": cfg.w_speed,
+        "forecast_ce": cfg.w_forecast,
+    }
+    terms["loss"] = sum(weights[k] * v for k, v in terms.items())  # type: ignore[assignment]
+    return terms
+
+
+# ---------------------------------------------------------------------------- training
+def split_by_route(route_key: np.ndarray, fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Sample indices of train and validation: whole routes (scenario, seed) held out, so no
+    validation sample has a near-twin from the same episode in training."""
+    unique = np.unique(route_key)
+    if unique.size < 2:
+        raise ValueError(f"a train/validation split needs at least 2 routes, the dataset has {unique.size}")
+    rng = np.random.default_rng(seed)
+    n_val = min(max(1, int(round(fraction * unique.size))), unique.size - 1)
+    val = np.isin(route_key, rng.choice(unique, size=n_val, replace=False))
+    return np.flatnonzero(~val), np.flatnonzero(val)
+
+
+def train_bc(
+    data_dir: Path,
+    run_dir: Path,
+    cfg: BCConfig,
+    model_overrides: dict[str, Any] | None = None,
+    log_every: int = 20,
+) -> dict[str, Any]:
+    """Train (or resume) a BC run; returns the final validation metrics."""
+    from torch.utils.tensorboard import SummaryWriter
+
+    torch.set_num_threads(cfg.threads)
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    model_cfg = preset(cfg.preset, **(model_overrides or {}))
+    raw = load_shards(Path(data_dir))
+    data = to_tensors(raw)
+    train_idx, val_idx = split_by_route(
+        raw["scenario_id"] * 10_000_000 + raw["seed"], cfg.val_fraction, cfg.seed
+    )
+    steps_per_epoch = max(1, math.ceil(train_idx.size / cfg.batch_size))
+    torch.manual_seed(cfg.seed)
+    model = PlanT(model_cfg)
+    opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, betas=cfg.betas, weight_decay=cfg.weight_decay)
+    gen = torch.Generator().manual_seed(cfg.seed)
+    state_path, config_path = run_dir / "state.pt", run_dir / "config.json"
+    start_step = 0
+    if state_path.exists() and config_path.exists():
+        resolved = json.loads(config_path.read_text())
+        if resolved["model"] != dataclasses.asdict(model_cfg) or resolved["data"] != str(data_dir):
+            raise ValueError(
+                f"{run_dir}: a run with another model config or dataset is there; use a new --out"
+            )
+        epochs = int(resolved["epochs"])
+        state = torch.load(state_path, map_location="cpu", weights_only=False)
+        model.load_state_dict(state["model"])
+        opt.load_state_dict(state["optimizer"])
+        gen.set_state(state["generator"])
+        torch.set_rng_state(state["torch_rng"])
+        start_step = int(state["step"])
+    else:
+        epochs = cfg.epochs or _epochs_for_budget(model, opt, data, train_idx, cfg, steps_per_epoch, gen)
+        resolved = {
+            "bc": dataclasses.asdict(cfg),
+            "model": dataclasses.asdict(model_cfg),
+            "data": str(data_dir),
+            "epochs": epochs,
+            "train_samples": int(train_idx.size),
+            "val_samples": int(val_idx.size),
+        }
+        atomic.write_json(config_path, resolved)
+        torch.manual_seed(cfg.seed)  # the timing probe must not change the curve
+        model = PlanT(model_cfg)
+        opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, betas=cfg.betas, weight_decay=cfg.weight_decay)
+        gen = torch.Generator().manual_seed(cfg.seed)
+    total = epochs * steps_per_epoch
+    drop_at = total - max(1, total // 30)
+    writer = SummaryWriter(str(run_dir / "tb"), purge_step=start_step)
+    val: dict[str, float] = {}
+    with tqdm(total=total, initial=start_step, desc="train-bc", unit="step") as bar:
+        t0, seen = time.perf_counter(), 0
+        for step in range(start_step, total):
+            epoch, k = divmod(step, steps_per_epoch)
+            if k == 0:
+                perm = torch.randperm(train_idx.size, generator=gen)
+            lr = cfg.lr * (0.1 if step >= drop_at else 1.0)
+            for group in opt.param_groups:
+                group["lr"] = lr
+            idx = torch.from_numpy(train_idx)[perm[k * cfg.batch_size : (k + 1) * cfg.batch_size]]
+            batch = augment(
+                {key: v[idx] for key, v in data.items()}, cfg.augment_prob, cfg.shift_m, cfg.yaw_deg, gen
+            )
+            model.train()
+            terms = bc_losses(model, model(batch), batch, cfg)
+            opt.zero_grad()
+            terms["loss"].backward()
+            nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
+            opt.step()
+            seen += idx.numel()
+            bar.update(1)
+            if step % log_every == 0:
+                for name, value in terms.items():
+                    writer.add_scalar(f"bc/{name}", float(value), step)
+                writer.add_scalar("bc/lr", lr, step)
+                writer.add_scalar("bc/samples_per_s", seen / max(time.perf_counter() - t0, 1e-9), step)
+                bar.set_postfix(loss=f"{float(terms['loss']):.3f}")
+            if k == steps_per_epoch - 1:  # end of an epoch: validate, save
+                val = evaluate_offline(model, data, val_idx, cfg)
+                for name, mean in val.items():
+                    writer.add_scalar(f"bc/val_{name}", mean, step)
+                checkpoint.save(
+                    run_dir / "model.pt", model, {"epoch": epoch + 1, "step": step + 1, "val": val}
+                )
+                _save_state(state_path, model, opt, gen, step + 1)
+    writer.close()
+    if not val:
+        val = evaluate_offline(model, data, val_idx, cfg)
+    return {"epochs": epochs, "steps": total, **val}
+
+
+def _epochs_for_budget(model, opt, data, train_idx, cfg: BCConfig, steps_per_epoch: int, gen) -> int:
+    """Time a few steps and fit the epochs in ``budget_min``."""
+    probe = min(10, steps_per_epoch)
+    start = time.perf_counter()
+    for k in range(probe):
+        idx = torch.from_numpy(train_idx[(k * cfg.batch_size) % train_idx.size :][: cfg.batch_size])
+        batch = augment(
+            {key: v[idx] for key, v in data.items()}, cfg.augment_prob, cfg.shift_m, cfg.yaw_deg, gen
+        )
+        terms = bc_losses(model, model(batch), batch, cfg)
+        opt.zero_grad()
+        terms["loss"].backward()
+        opt.step()
+    per_step = (time.perf_counter() - start) / probe
+    per_epoch = per_step * steps_per_epoch * 1.1  # validation and saving
+    return max(1, int(cfg.budget_min * 60 // per_epoch))
+
+
+def _save_state(path: Path, model: PlanT, opt, gen: torch.Generator, step: int) -> None:
+    buf = io.BytesIO()
+    torch.save(
+        {
+            "model": model.state_dict(),
+            "optimizer": opt.state_dict(),
+            "generator": gen.get_state(),
+            "torch_rng": torch.get_rng_state(),
+            "step": step,
+        },
+        buf,
+    )
+    atomic.write_bytes(path, buf.getvalue())
+
+
+@torch.no_grad()
+def evaluate_offline(
+    model: PlanT, data: dict[str, torch.Tensor], idx: np.ndarray, cfg: BCConfig, batch_size: int = 512
+) -> dict[str, float]:
+    """Mean validation losses (no augmentation)."""
+    model.eval()
+    sums: dict[str, float] = {}
+    n = 0
+    for k in range(0, idx.size, batch_size):
+        rows = torch.from_numpy(idx[k : k + batch_size])
+        batch = {key: v[rows] for key, v in data.items()}
+        terms = bc_losses(model, model(batch), batch, cfg)
+        for name, value in terms.items():
+            sums[name] = sums.get(name, 0.0) + float(value) * rows.numel()
+        n += rows.numel()
+    return {name: value / max(n, 1) for name, value in sums.items()}

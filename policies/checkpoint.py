@@ -1,0 +1,67 @@
+"""One PlanT checkpoint format for BC, PPO exports and evaluation.
+
+A checkpoint is a ``torch.save`` of ``{"format_version", "model_config", "state_dict",
+"meta"}``, written atomically. Loading checks the format version and, when the caller
+expects a config, that it matches; a truncated or foreign file gets one clear error.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from plantrl import atomic
+from plantrl.policies.plant import ModelConfig, PlanT
+
+FORMAT_VERSION = 1
+
+
+class CheckpointError(ValueError):
+    """A checkpoint cannot be used: unreadable, another format, or another model config."""
+
+
+def save(path: Path, model: PlanT, meta: dict[str, Any] | None = None) -> Path:
+    buf = io.BytesIO()
+    torch.save(
+        {
+            "format_version": FORMAT_VERSION,
+            "model_config": dataclasses.asdict(model.cfg),
+            "state_dict": model.state_dict(),
+            "meta": meta or {},
+        },
+        buf,
+    )
+    return atomic.write_bytes(Path(path), buf.getvalue())
+
+
+def load(path: Path, expect: ModelConfig | None = None) -> tuple[PlanT, dict[str, Any]]:
+    path = Path(path)
+    try:
+        blob = torch.load(path, map_location="cpu", weights_only=True)
+    except FileNotFoundError:
+        raise CheckpointError(f"{path}: no such checkpoint") from None
+    except Exception as exc:  # a truncated zip, a pickle from elsewhere, ...
+        raise CheckpointError(
+            f"{path}: not a readable PlanT checkpoint ({type(exc).__name__}: {exc})"
+        ) from None
+    if not isinstance(blob, dict) or blob.get("format_version") != FORMAT_VERSION:
+        version = blob.get("format_version") if isinstance(blob, dict) else None
+        raise CheckpointError(f"{path}: checkpoint format {version!r}, this plantrl reads {FORMAT_VERSION}")
+    try:
+        cfg = ModelConfig(**blob["model_config"])
+    except (TypeError, ValueError) as exc:
+        raise CheckpointError(f"{path}: its model config is not valid here: {exc}") from None
+    if expect is not None and cfg != expect:
+        diff = {
+            k: (getattr(cfg, k), getattr(expect, k))
+            for k in dataclasses.asdict(cfg)
+            if getattr(cfg, k) != getattr(expect, k)
+        }
+        raise CheckpointError(f"{path}: saved with another model config; (saved, expected): {diff}")
+    model = PlanT(cfg)
+    model.load_state_dict(blob["state_dict"])
+    return model, blob.get("meta", {})

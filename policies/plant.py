@@ -1,0 +1,344 @@
+"""PlanT 2.0: an object-centric planning transformer (tokens in, plan out).
+
+Sequence: ``[learned query tokens] [map?] [speed limit] [route] [objects]`` (FACTS.md):
+
+- each object class has its own ``Linear(6 -> hidden)`` over ``[x, y, yaw, speed, width,
+  length]`` (ego frame, SI units, divided by fixed scales inside the model); padded object
+  slots are masked out of attention;
+- the route token is one ``Linear(40 -> hidden)`` over the 20 route points; the speed limit
+  an ``Embedding(4, hidden)``; the optional SD-map token a ResNet-18-style encoder;
+- ego speed is not an input (the paper found causal confusion with it).
+
+Plan representations (the paper's study): ``WPS`` (8 waypoints for steering and speed),
+``PATH`` (20 path points + a two-hot speed classifier), ``P+WP`` (20 path points for
+steering, 8 waypoints for speed; the default). Generators: ``single_gru`` (one token
+initialises a GRUCell, points autoregressive), ``multi_gru`` (a GRU over one query token
+per point), ``multi_linear`` (one query token per point, a Linear to a delta, deltas summed;
+the default). A forecasting head classifies every object's pose and speed 0.25 s later.
+
+The encoder is written out (pre-norm blocks) so the last layer's attention weights can be
+returned: PyTorch's fused encoder path does not give them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import torch
+from torch import nn
+
+from plantrl.envs.actors import ObjectClass
+from plantrl.envs.controllers import N_PATH, N_WAYPOINTS
+from plantrl.envs.route import SPEED_LIMITS_KMH
+
+REPRESENTATIONS = ("WPS", "PATH", "P+WP")
+GENERATORS = ("single_gru", "multi_gru", "multi_linear")
+SPEED_BINS = (0.0, 4.0, 8.0, 10.0, 13.89, 16.0, 17.78, 20.0)  # m/s, PATH's two-hot classifier
+TOKEN_CLASSES = (
+    ObjectClass.VEHICLE,
+    ObjectClass.PEDESTRIAN,
+    ObjectClass.STATIC,
+    ObjectClass.STOP_SIGN,
+    ObjectClass.TRAFFIC_LIGHT,
+    ObjectClass.EMERGENCY,
+)
+OBJECT_SCALE = (50.0, 50.0, 3.1416, 20.0, 5.0, 5.0)  # x, y, yaw, speed, width, length
+ROUTE_SCALE = 20.0
+# forecasting bins (FACTS.md): x over the longer front range, y, yaw, speed 0..120 km/h
+FORECAST_BINS = {
+    "x": (192, -50.0, 100.0),
+    "y": (128, -50.0, 50.0),
+    "yaw": (32, -3.1416, 3.1416),
+    "speed": (32, 0.0, 120 / 3.6),
+}
+GRU_HIDDEN = 64
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    hidden: int = 128
+    layers: int = 4
+    heads: int = 4
+    ffn: int = 512
+    dropout: float = 0.1
+    max_objects: int = 40
+    representation: str = "P+WP"
+    generator: str = "multi_linear"
+    map_token: bool = False
+    map_width: int = 32  # channels of the map encoder's first stage (ResNet-18: 64)
+    forecast: bool = True
+
+    def __post_init__(self) -> None:
+        if self.representation not in REPRESENTATIONS:
+            raise ValueError(
+                f"ModelConfig.representation must be one of {REPRESENTATIONS}, got {self.representation!r}"
+            )
+        if self.generator not in GENERATORS:
+            raise ValueError(f"ModelConfig.generator must be one of {GENERATORS}, got {self.generator!r}")
+        if self.hidden % self.heads:
+            raise ValueError(f"ModelConfig.hidden ({self.hidden}) must be divisible by heads ({self.heads})")
+        for name in ("hidden", "layers", "heads", "ffn", "max_objects", "map_width"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"ModelConfig.{name} must be >= 1, got {getattr(self, name)}")
+        if not 0 <= self.dropout < 1:
+            raise ValueError(f"ModelConfig.dropout must be in [0, 1), got {self.dropout}")
+
+    @property
+    def has_path(self) -> bool:
+        return self.representation in ("PATH", "P+WP")
+
+    @property
+    def has_waypoints(self) -> bool:
+        return self.representation in ("WPS", "P+WP")
+
+
+PRESETS = {
+    "tiny": ModelConfig(hidden=32, layers=2, heads=2, ffn=64, dropout=0.0),
+    "cpu": ModelConfig(hidden=128, layers=4, heads=4, ffn=512),
+    "quick": ModelConfig(hidden=64, layers=2, heads=4, ffn=256),
+    # bert-medium: 8 layers, 512 hidden, 8 heads, FFN 2048 (the paper's size)
+    "paper": ModelConfig(hidden=512, layers=8, heads=8, ffn=2048, map_token=True, map_width=64),
+}
+
+
+def preset(name: str, **overrides: object) -> ModelConfig:
+    if name not in PRESETS:
+        raise ValueError(f"unknown model preset {name!r}; known: {sorted(PRESETS)}")
+    return dataclasses.replace(PRESETS[name], **overrides)  # type: ignore[arg-type]
+
+
+class Block(nn.Module):
+    """A pre-norm transformer encoder layer that can return its attention weights."""
+
+    def __init__(self, cfg: ModelConfig) -> None:
+        super().__init__()
+        self.norm1 = nn.LayerNorm(cfg.hidden)
+        self.attn = nn.MultiheadAttention(cfg.hidden, cfg.heads, dropout=cfg.dropout, batch_first=True)
+        self.norm2 = nn.LayerNorm(cfg.hidden)
+        self.ffn = nn.Sequential(
+            nn.Linear(cfg.hidden, cfg.ffn), nn.GELU(), nn.Dropout(cfg.dropout), nn.Linear(cfg.ffn, cfg.hidden)
+        )
+        self.drop = nn.Dropout(cfg.dropout)
+
+    def forward(self, x: torch.Tensor, pad: torch.Tensor, need_weights: bool = False):
+        h = self.norm1(x)
+        out, weights = self.attn(
+            h, h, h, key_padding_mask=pad, need_weights=need_weights, average_attn_weights=True
+        )
+        x = x + self.drop(out)
+        x = x + self.drop(self.ffn(self.norm2(x)))
+        return x, weights
+
+
+class MapEncoder(nn.Module):
+    """ResNet-18-style: a stem, then 4 stages of 2 basic residual blocks, pooled to a token."""
+
+    def __init__(self, width: int, hidden: int, classes: int = 4) -> None:
+        super().__init__()
+        self.classes = classes
+        self.stem = nn.Sequential(
+            nn.Conv2d(classes, width, 7, 2, 3, bias=False),
+            nn.BatchNorm2d(width),
+            nn.ReLU(),
+            nn.MaxPool2d(3, 2, 1),
+        )
+        blocks, c = [], width
+        for stage in range(4):
+            out = width * 2**stage
+            for k in range(2):
+                blocks.append(_BasicBlock(c, out, stride=2 if (k == 0 and stage > 0) else 1))
+                c = out
+        self.blocks = nn.Sequential(*blocks)
+        self.head = nn.Linear(c, hidden)
+
+    def forward(self, raster: torch.Tensor) -> torch.Tensor:
+        x = (
+            nn.functional.one_hot(raster.long().clamp(0, self.classes - 1), self.classes)
+            .permute(0, 3, 1, 2)
+            .float()
+        )
+        x = self.blocks(self.stem(x))
+        return self.head(x.mean(dim=(2, 3)))
+
+
+class _BasicBlock(nn.Module):
+    def __init__(self, c_in: int, c_out: int, stride: int) -> None:
+        super().__init__()
+        self.body = nn.Sequential(
+            nn.Conv2d(c_in, c_out, 3, stride, 1, bias=False),
+            nn.BatchNorm2d(c_out),
+            nn.ReLU(),
+            nn.Conv2d(c_out, c_out, 3, 1, 1, bias=False),
+            nn.BatchNorm2d(c_out),
+        )
+        self.skip = (
+            nn.Identity()
+            if stride == 1 and c_in == c_out
+            else nn.Sequential(nn.Conv2d(c_in, c_out, 1, stride, bias=False), nn.BatchNorm2d(c_out))
+        )
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.relu(self.body(x) + self.skip(x))
+
+
+class PointHead(nn.Module):
+    """``n`` 2-D points from query-token features, by one of the three generators."""
+
+    def __init__(self, cfg: ModelConfig, n: int) -> None:
+        super().__init__()
+        self.n, self.generator = n, cfg.generator
+        if cfg.generator == "multi_linear":
+            self.out = nn.Linear(cfg.hidden, 2)
+        elif cfg.generator == "multi_gru":
+            self.gru = nn.GRU(cfg.hidden, GRU_HIDDEN, batch_first=True)
+            self.out = nn.Linear(GRU_HIDDEN, 2)
+        else:
+            self.init = nn.Linear(cfg.hidden, GRU_HIDDEN)
+            self.cell = nn.GRUCell(2, GRU_HIDDEN)
+            self.out = nn.Linear(GRU_HIDDEN, 2)
+
+    @property
+    def tokens(self) -> int:
+        return 1 if self.generator == "single_gru" else self.n
+
+    def forward(self, q: torch.Tensor) -> torch.Tensor:
+        """``q``: (B, tokens, H) query outputs -> (B, n, 2) points (cumulative deltas)."""
+        if self.generator == "multi_linear":
+            return torch.cumsum(self.out(q), dim=1)
+        if self.generator == "multi_gru":
+            h, _ = self.gru(q)
+            return torch.cumsum(self.out(h), dim=1)
+        h = torch.tanh(self.init(q[:, 0]))
+        point = torch.zeros(q.shape[0], 2, device=q.device, dtype=q.dtype)
+        points = []
+        for _ in range(self.n):
+            h = self.cell(point, h)
+            point = point + self.out(h)
+            points.append(point)
+        return torch.stack(points, dim=1)
+
+
+class PlanT(nn.Module):
+    """Tokens -> plan. ``forward`` takes a dict of batched tensors shaped like the env's
+    observation (``objects`` (B, N, 6), ``object_class`` (B, N), ``route`` (B, 20, 2),
+    ``speed_limit`` (B, 1), optionally ``map`` (B, 128, 128)) and returns a dict with
+    ``path`` (B, 20, 2) and ``waypoints`` (B, 8, 2) in the ego frame (metres), plus the raw
+    head outputs the losses need."""
+
+    def __init__(self, cfg: ModelConfig) -> None:
+        super().__init__()
+        self.cfg = cfg
+        h = cfg.hidden
+        self.object_embed = nn.ModuleList([nn.Linear(6, h) for _ in TOKEN_CLASSES])
+        self.route_embed = nn.Linear(2 * N_PATH, h)
+        self.speed_embed = nn.Embedding(len(SPEED_LIMITS_KMH), h)
+        self.map_encoder = MapEncoder(cfg.map_width, h) if cfg.map_token else None
+        self.path_head = PointHead(cfg, N_PATH) if cfg.has_path else None
+        self.wp_head = PointHead(cfg, N_WAYPOINTS) if cfg.has_waypoints else None
+        self.speed_head = nn.Linear(h, len(SPEED_BINS)) if cfg.representation == "PATH" else None
+        n_query = sum(head.tokens for head in (self.path_head, self.wp_head) if head is not None)
+        n_query += 1 if self.speed_head is not None else 0
+        self.n_query = n_query
+        self.query = nn.Parameter(torch.randn(1, n_query, h) * 0.02)
+        self.type_embed = nn.Embedding(5, h)  # query, map, speed limit, route, object
+        self.blocks = nn.ModuleList([Block(cfg) for _ in range(cfg.layers)])
+        self.norm = nn.LayerNorm(h)
+        if cfg.forecast:
+            self.forecast_heads = nn.ModuleDict(
+                {k: nn.Linear(h, n) for k, (n, _, _) in FORECAST_BINS.items()}
+            )
+        self.object_scale: torch.Tensor
+        self.speed_bins: torch.Tensor
+        self.register_buffer("object_scale", torch.tensor(OBJECT_SCALE), persistent=False)
+        self.register_buffer("speed_bins", torch.tensor(SPEED_BINS), persistent=False)
+
+    def embed(self, obs: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
+        objects = obs["objects"].float() / self.object_scale
+        cls = obs["object_class"].long()
+        b, n, _ = objects.shape
+        tokens = torch.zeros(b, n, self.cfg.hidden, device=objects.device, dtype=objects.dtype)
+        for k, c in enumerate(TOKEN_CLASSES):
+            mask = (cls == int(c)).unsqueeze(-1)
+            tokens = tokens + mask * self.object_embed[k](objects)
+        pad_objects = ~torch.isin(cls, torch.tensor([int(c) for c in TOKEN_CLASSES], device=cls.device))
+        route = self.route_embed(obs["route"].float().reshape(b, -1) / ROUTE_SCALE).unsqueeze(1)
+        speed = self.speed_embed(obs["speed_limit"].long().reshape(b)).unsqueeze(1)
+        parts = [self.query.expand(b, -1, -1) + self.type_embed.weight[0]]
+        pads = [torch.zeros(b, self.n_query, dtype=torch.bool, device=cls.device)]
+        if self.map_encoder is not None:
+            parts.append(self.map_encoder(obs["map"]).unsqueeze(1) + self.type_embed.weight[1])
+            pads.append(torch.zeros(b, 1, dtype=torch.bool, device=cls.device))
+        parts += [
+            speed + self.type_embed.weight[2],
+            route + self.type_embed.weight[3],
+            tokens + self.type_embed.weight[4],
+        ]
+        pads += [torch.zeros(b, 2, dtype=torch.bool, device=cls.device), pad_objects]
+        return torch.cat(parts, dim=1), torch.cat(pads, dim=1)
+
+    @property
+    def object_offset(self) -> int:
+        """Index of the first object token in the sequence."""
+        return self.n_query + (1 if self.map_encoder is not None else 0) + 2
+
+    def forward(self, obs: dict[str, torch.Tensor], need_attention: bool = False) -> dict[str, torch.Tensor]:
+        x, pad = self.embed(obs)
+        weights = None
+        for i, block in enumerate(self.blocks):
+            last = i == len(self.blocks) - 1
+            x, w = block(x, pad, need_weights=need_attention and last)
+            if w is not None:
+                weights = w
+        x = self.norm(x)
+        q = x[:, : self.n_query]
+        out: dict[str, torch.Tensor] = {}
+        k = 0
+        if self.path_head is not None:
+            out["path"] = self.path_head(q[:, k : k + self.path_head.tokens])
+            k += self.path_head.tokens
+        if self.wp_head is not None:
+            out["waypoints"] = self.wp_head(q[:, k : k + self.wp_head.tokens])
+            k += self.wp_head.tokens
+        if self.speed_head is not None:
+            out["speed_logits"] = self.speed_head(q[:, k])
+            out["target_speed"] = (torch.softmax(out["speed_logits"], -1) * self.speed_bins).sum(-1)
+        if self.cfg.forecast:
+            objects = x[:, self.object_offset :]
+            for name, head in self.forecast_heads.items():
+                out[f"forecast_{name}"] = head(objects)
+        if "path" not in out:
+            out["path"] = path_from_waypoints(out["waypoints"])
+        if "waypoints" not in out:
+            out["waypoints"] = waypoints_from_path(out["path"], out["target_speed"])
+        if need_attention:
+            assert weights is not None
+            # how much the plan queries attend to each object token, averaged over queries
+            out["object_attention"] = weights[:, : self.n_query, self.object_offset :].mean(dim=1)
+        return out
+
+
+def points_along(pts: torch.Tensor, dist: torch.Tensor) -> torch.Tensor:
+    """Points at arc lengths ``dist`` (B, K) along polylines ``pts`` (B, P, 2), extended
+    straight on past their ends."""
+    seg = pts[:, 1:] - pts[:, :-1]
+    length = seg.norm(dim=-1).clamp_min(1e-6)
+    cum = torch.cat([torch.zeros_like(length[:, :1]), torch.cumsum(length, 1)], dim=1)
+    idx = torch.searchsorted(cum[:, 1:].contiguous(), dist.contiguous()).clamp(max=seg.shape[1] - 1)
+    base = torch.gather(cum, 1, idx)
+    start = torch.gather(pts, 1, idx.unsqueeze(-1).expand(-1, -1, 2))
+    direction = torch.gather(seg / length.unsqueeze(-1), 1, idx.unsqueeze(-1).expand(-1, -1, 2))
+    return start + direction * (dist - base).unsqueeze(-1)
+
+
+def path_from_waypoints(wps: torch.Tensor) -> torch.Tensor:
+    """WPS: 20 points 1 m apart along origin -> waypoints."""
+    pts = torch.cat([torch.zeros_like(wps[:, :1]), wps], dim=1)
+    s = torch.arange(N_PATH, device=wps.device, dtype=wps.dtype).expand(wps.shape[0], -1)
+    return points_along(pts, s)
+
+
+def waypoints_from_path(path: torch.Tensor, speed: torch.Tensor) -> torch.Tensor:
+    """PATH: 8 waypoints along the path at constant ``speed`` (m/s), 0.25 s apart."""
+    t = 0.25 * torch.arange(1, N_WAYPOINTS + 1, device=path.device, dtype=path.dtype)
+    return points_along(path, speed.unsqueeze(-1) * t)

@@ -1,0 +1,84 @@
+"""The PlanT 2.0 network: every representation and generator, masking, attention, checkpoints."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import torch
+
+from plantrl.policies import checkpoint
+from plantrl.policies.plant import GENERATORS, REPRESENTATIONS, PlanT, path_from_waypoints, preset
+
+
+def _obs(b: int = 3, n: int = 40, seed: int = 0) -> dict[str, torch.Tensor]:
+    g = torch.Generator().manual_seed(seed)
+    cls = torch.randint(0, 7, (b, n), generator=g)
+    cls[:, n // 2 :] = 0  # padding in the second half
+    return {
+        "objects": torch.randn(b, n, 6, generator=g) * 10,
+        "object_class": cls,
+        "route": torch.randn(b, 20, 2, generator=g),
+        "speed_limit": torch.randint(0, 4, (b, 1), generator=g),
+        "map": torch.randint(0, 4, (b, 128, 128), generator=g),
+    }
+
+
+@pytest.mark.parametrize("representation", REPRESENTATIONS)
+@pytest.mark.parametrize("generator", GENERATORS)
+def test_every_head_gives_a_path_and_waypoints(representation: str, generator: str) -> None:
+    model = PlanT(preset("tiny", representation=representation, generator=generator))
+    out = model(_obs())
+    assert out["path"].shape == (3, 20, 2) and out["waypoints"].shape == (3, 8, 2)
+    assert torch.isfinite(out["path"]).all() and torch.isfinite(out["waypoints"]).all()
+    assert ("speed_logits" in out) == (representation == "PATH")
+    assert out["forecast_x"].shape == (3, 40, 192)
+
+
+def test_padding_is_masked_and_attention_is_returned() -> None:
+    model = PlanT(preset("tiny", map_token=True, map_width=8)).eval()
+    obs = _obs()
+    garbage = dict(obs)
+    objects = obs["objects"].clone()
+    objects[:, 20:] = 1e3 * torch.randn_like(objects[:, 20:])  # padded slots: any values
+    garbage["objects"] = objects
+    with torch.no_grad():
+        a, b = model(obs, need_attention=True), model(garbage)
+    assert torch.allclose(a["path"], b["path"], atol=1e-5)
+    att = a["object_attention"]
+    assert att.shape == (3, 40) and torch.all(att[:, 20:] == 0) and torch.all(att.sum(-1) > 0)
+
+
+def test_ego_speed_is_not_an_input() -> None:
+    model = PlanT(preset("tiny"))
+    assert "ego_speed" not in str(model.embed.__code__.co_names)
+    obs = _obs()
+    obs["ego_speed"] = torch.full((3, 1), 30.0)
+    with torch.no_grad():
+        assert torch.allclose(model.eval()(obs)["path"], model(_obs())["path"])
+
+
+def test_path_from_waypoints_spacing() -> None:
+    wps = torch.stack([torch.arange(1, 9, dtype=torch.float32) * 2.5, torch.zeros(8)], -1)[None]
+    path = path_from_waypoints(wps)
+    assert torch.allclose(path[0, :, 0], torch.arange(20, dtype=torch.float32), atol=1e-5)
+
+
+def test_checkpoint_round_trip_and_clear_errors(tmp_path: Path) -> None:
+    model = PlanT(preset("tiny")).eval()
+    f = checkpoint.save(tmp_path / "m.pt", model, {"epoch": 3})
+    loaded, meta = checkpoint.load(f, expect=preset("tiny"))
+    assert meta == {"epoch": 3}
+    obs = _obs()
+    with torch.no_grad():
+        assert torch.equal(model(obs)["path"], loaded.eval()(obs)["path"])
+    with pytest.raises(checkpoint.CheckpointError, match="another model config.*hidden"):
+        checkpoint.load(f, expect=preset("quick"))
+    bad = tmp_path / "cut.pt"
+    bad.write_bytes(f.read_bytes()[:500])
+    with pytest.raises(checkpoint.CheckpointError, match="not a readable PlanT checkpoint"):
+        checkpoint.load(bad)
+    with pytest.raises(checkpoint.CheckpointError, match="no such checkpoint"):
+        checkpoint.load(tmp_path / "none.pt")
+    with pytest.raises(ValueError, match="representation"):
+        preset("tiny", representation="SPLINE")

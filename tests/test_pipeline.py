@@ -1,0 +1,20 @@
+"""The pipeline end to end on its smoke preset, and its resume."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from plantrl.pipeline import run_pipeline
+
+
+def test_smoke_pipeline_runs_end_to_end_and_resumes(tmp_path: Path) -> None:
+    out = tmp_path / "p"
+    result = run_pipeline("smoke", out)
+    for driver in ("expert", "lane-follower", "bc"):
+        summary = json.loads((out / "eval" / driver / "summary.json").read_text())
+        assert summary["routes"] == 11 and 0.0 <= summary["ds"] <= 100.0
+    assert result["eval"]["expert"]["ds"] > result["eval"]["lane-follower"]["ds"]
+    assert "| bc |" in (out / "report.md").read_text()
+    again = run_pipeline("smoke", out)  # every stage is complete: nothing is redone
+    assert again["eval"] == result["eval"]
