@@ -13,6 +13,7 @@ from tqdm import tqdm
 
 from plantrl import atomic
 from plantrl.envs.env import PlanTDrivingEnv
+from plantrl.envs.events import how_it_ended
 from plantrl.envs.scripted import route_plan
 
 
@@ -95,9 +96,7 @@ def drive_scripted(config: dict[str, Any], seed: int, speed: float, out_dir: Pat
         "stop_signs": sum(len(s["stop_signs"]) for s in steps),
         "failed_to_yield": sum(len(s["failed_to_yield"]) for s in steps),
         "scenario_timeouts": sum(len(s["scenario_timeouts"]) for s in steps),
-        "ended_by": next(
-            (k for k in ("completed", "route_deviation", "blocked", "timeout") if last[k]), "duration"
-        ),
+        "ended_by": how_it_ended(last),
     }
     out_dir = Path(out_dir)
     atomic.write_json(out_dir / "events.json", {"result": result, "steps": steps})

@@ -207,6 +207,14 @@ class EventTracker:
         out.timeout = out.timeout or t > self.route_timeout_s
 
 
+ENDINGS = ("completed", "route_deviation", "blocked", "timeout")
+
+
+def how_it_ended(events: dict) -> str:
+    """What ended a route, from its last step's events dict; "duration" if none of those."""
+    return next((k for k in ENDINGS if events[k]), "duration")
+
+
 def route_timeout_s(cfg: EventConfig, route_s: np.ndarray, speed_limit: np.ndarray) -> float:
     """CARLA 2.0's RouteTimeoutBehavior: min timeout + the route at 10 % of its limit."""
     ds = np.diff(route_s)

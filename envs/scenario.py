@@ -707,7 +707,7 @@ def _build_actor(spec, a: ActorSpec, table, lanes, actors: Actors, rules: RuleSp
         lat = lateral + (zig if k % 2 else -zig)
         kind = ACTOR_KINDS[a.kind]
         if a.kind == "pedestrian":
-            add_crossing(
+            row = add_crossing(
                 actors,
                 table,
                 rules,
@@ -719,7 +719,7 @@ def _build_actor(spec, a: ActorSpec, table, lanes, actors: Actors, rules: RuleSp
                 from_right=lateral <= 0,
             )
         elif a.behaviour == "cut_in":
-            add_cut_in(
+            row = add_cut_in(
                 actors,
                 table,
                 rules,
@@ -734,9 +734,9 @@ def _build_actor(spec, a: ActorSpec, table, lanes, actors: Actors, rules: RuleSp
             target = draw(a.target_speed) if a.target_speed is not None else 1.4 * limit
             straight_on = None
             if a.lane.startswith("arm:"):  # through the junction, straight on
-                k = int(a.lane.split(":")[1])
-                straight_on = (f"i{k}", f"x{(k + 2) % 4}", 0)
-            add_emergency(
+                arm = int(a.lane.split(":")[1])
+                straight_on = (f"i{arm}", f"x{(arm + 2) % 4}", 0)
+            row = add_emergency(
                 actors, table, lane, s_local, speed=draw(a.speed), target_speed=target, next_lane=straight_on
             )
         elif a.kind == "car":
@@ -745,8 +745,8 @@ def _build_actor(spec, a: ActorSpec, table, lanes, actors: Actors, rules: RuleSp
                 actors, table, lane, s_local, draw(a.speed), target_speed=target, lane_change=False, tag=a.tag
             )
             actors.lat_offset[row] = lat
-        else:
-            row = add_static(
+        else:  # statics take their size and tag directly
+            add_static(
                 actors,
                 table,
                 kind,
@@ -759,7 +759,6 @@ def _build_actor(spec, a: ActorSpec, table, lanes, actors: Actors, rules: RuleSp
                 tag=a.tag,
             )
             continue
-        row = len(actors) - 1
         actors.tag[row] = a.tag
         if length is not None:
             actors.length[row] = length

@@ -32,6 +32,8 @@ from typing import Any
 
 import numpy as np
 
+from plantrl.envs.events import how_it_ended
+
 COLLISION_FACTOR = {"pedestrian": 0.5, "vehicle": 0.6, "emergency": 0.6, "static": 0.65, "layout": 0.65}
 RULE_FACTOR = {"red_lights": 0.7, "stop_signs": 0.8, "scenario_timeouts": 0.7, "failed_to_yield": 0.7}
 COLLISION_CLASSES = ("vehicle", "pedestrian", "static")  # what collisions per km is reported by
@@ -124,7 +126,7 @@ def route_result(
         nds = 0.0
     post = [float(p["distance_m"]) for s in steps for p in s["post_crash_stops"]]
     post += [float(d) for d in (unstopped_crash_m or [])]
-    ended = next((k for k in ("completed", "route_deviation", "blocked", "timeout") if last[k]), "duration")
+    ended = how_it_ended(last)
     return RouteResult(
         scenario=scenario,
         family=family,

@@ -245,15 +245,7 @@ def train_bc(
             for group in opt.param_groups:
                 group["lr"] = lr
             idx = torch.from_numpy(train_idx)[perm[k * cfg.batch_size : (k + 1) * cfg.batch_size]]
-            batch = augment(
-                {key: v[idx] for key, v in data.items()}, cfg.augment_prob, cfg.shift_m, cfg.yaw_deg, gen
-            )
-            model.train()
-            terms = bc_losses(model, model(batch), batch, cfg)
-            opt.zero_grad()
-            terms["loss"].backward()
-            nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
-            opt.step()
+            terms = _train_step(model, opt, data, idx, cfg, gen)
             seen += idx.numel()
             bar.update(1)
             if step % log_every == 0:
@@ -276,19 +268,27 @@ def train_bc(
     return {"epochs": epochs, "steps": total, **val}
 
 
+def _train_step(
+    model: PlanT, opt, data: dict[str, torch.Tensor], idx: torch.Tensor, cfg: BCConfig, gen: torch.Generator
+) -> dict[str, torch.Tensor]:
+    """One optimiser step on the (augmented) samples ``idx``."""
+    batch = augment({key: v[idx] for key, v in data.items()}, cfg.augment_prob, cfg.shift_m, cfg.yaw_deg, gen)
+    model.train()
+    terms = bc_losses(model, model(batch), batch, cfg)
+    opt.zero_grad()
+    terms["loss"].backward()
+    nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
+    opt.step()
+    return terms
+
+
 def _epochs_for_budget(model, opt, data, train_idx, cfg: BCConfig, steps_per_epoch: int, gen) -> int:
     """Time a few steps and fit the epochs in ``budget_min``."""
     probe = min(10, steps_per_epoch)
     start = time.perf_counter()
     for k in range(probe):
         idx = torch.from_numpy(train_idx[(k * cfg.batch_size) % train_idx.size :][: cfg.batch_size])
-        batch = augment(
-            {key: v[idx] for key, v in data.items()}, cfg.augment_prob, cfg.shift_m, cfg.yaw_deg, gen
-        )
-        terms = bc_losses(model, model(batch), batch, cfg)
-        opt.zero_grad()
-        terms["loss"].backward()
-        opt.step()
+        _train_step(model, opt, data, idx, cfg, gen)
     per_step = (time.perf_counter() - start) / probe
     per_epoch = per_step * steps_per_epoch * 1.1  # validation and saving
     return max(1, int(cfg.budget_min * 60 // per_epoch))
