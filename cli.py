@@ -115,6 +115,59 @@ def cmd_train_bc(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_finetune(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from plantrl.rl_finetune.ppo import FinetuneConfig, finetune
+
+    overrides = {}
+    for item in args.set or []:
+        key, _, value = item.partition("=")
+        if not value:
+            raise SystemExit(f"--set {item!r}: expected KEY=VALUE")
+        if key == "reward":
+            raise SystemExit("--set: reward weights are set in code (RewardConfig.with_weights)")
+        try:
+            overrides[key] = json.loads(value)  # numbers, true/false
+        except json.JSONDecodeError:
+            overrides[key] = value  # plain strings: sampler=plan
+    known = {f.name for f in dataclasses.fields(FinetuneConfig)}
+    unknown = sorted(set(overrides) - known)
+    if unknown:
+        raise SystemExit(f"--set: unknown FinetuneConfig fields {unknown}; known: {sorted(known)}")
+    if args.decisions is not None:
+        overrides["total_decisions"] = args.decisions
+    cfg = FinetuneConfig(**overrides)
+    result = finetune(Path(args.init), Path(args.out), cfg)
+    print(json.dumps({k: v for k, v in result.items() if k != "param_drift"}))
+    print(f"wrote {args.out}/model.pt, {args.out}/ppo.zip, {args.out}/eval_history.jsonl, {args.out}/tb/")
+    return 0
+
+
+def cmd_probe(args: argparse.Namespace) -> int:
+    from plantrl.eval.probes import PROBES, run_probes
+
+    names = list(PROBES) if args.name == "all" else [args.name]
+    if not args.driver:
+        raise SystemExit("plantrl probe NAME: give at least one --driver")
+    run_probes(names, args.driver, Path(args.out), seeds=args.seeds)
+    print(f"wrote {args.out}/<probe>/rows.csv, plot.png, probe.json, frames/")
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from plantrl.eval.report import write_report
+
+    path = write_report(
+        [Path(d) for d in args.runs],
+        Path(args.probes) if args.probes else None,
+        Path(args.out),
+        args.baseline,
+    )
+    print(f"wrote {path}")
+    return 0
+
+
 def cmd_pipeline(args: argparse.Namespace) -> int:
     from plantrl.pipeline import run_pipeline
 
@@ -125,11 +178,14 @@ def cmd_pipeline(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    if args.what != "world":
-        raise SystemExit(f"unknown benchmark {args.what!r}; known: world")
-    from plantrl.envs.benchmark import run
+    if args.what == "ppo":
+        from plantrl.rl_finetune.benchmark import run as run_ppo
 
-    result = run(seconds=args.seconds, seed=args.seed, episode_ticks=args.episode_ticks)
+        result = run_ppo(args.preset, args.decisions, args.n_envs, args.vec_env, args.threads)
+    else:
+        from plantrl.envs.benchmark import run
+
+        result = run(seconds=args.seconds, seed=args.seed, episode_ticks=args.episode_ticks)
     if args.json:
         print(json.dumps(result))
     else:
@@ -177,7 +233,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(fn=cmd_scenarios)
 
     p = sub.add_parser("evaluate", help="closed-loop benchmark of a driver over a suite")
-    p.add_argument("--driver", default="", help="expert, lane-follower (bc:RUN and ppo:RUN to come)")
+    p.add_argument("--driver", default="", help="expert, lane-follower, bc:RUN or ppo:RUN")
     p.add_argument("--suite", default="short")
     p.add_argument("--split", default="test")
     p.add_argument("--out", default="")
@@ -211,18 +267,50 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(fn=cmd_train_bc)
 
+    p = sub.add_parser("finetune", help="PPO fine-tuning of a BC run (stable-baselines3), resumable")
+    p.add_argument("--init", required=True, help="a BC run folder or PlanT checkpoint")
+    p.add_argument("--out", required=True)
+    p.add_argument("--decisions", type=int, default=None, help="total PPO env steps (default: the config's)")
+    p.add_argument(
+        "--set", action="append", metavar="KEY=VALUE", help="override a FinetuneConfig field, e.g. n_envs=4"
+    )
+    p.set_defaults(fn=cmd_finetune)
+
+    p = sub.add_parser("probe", help="the paper's perturbation analyses, drivers side by side")
+    p.add_argument(
+        "name",
+        help="a probe name or 'all': obstacle_position, obstacle_distance, clearance, "
+        "ego_rotation, cut_in_distance, speed_limit, post_crash, fence",
+    )
+    p.add_argument("--driver", action="append", help="expert, lane-follower, bc:RUN, ppo:RUN (repeat)")
+    p.add_argument("--out", required=True)
+    p.add_argument("--seeds", type=int, default=None, help="the first N probe seeds (default all 5)")
+    p.set_defaults(fn=cmd_probe)
+
+    p = sub.add_parser("report", help="markdown report from evaluation folders and probe results")
+    p.add_argument("runs", nargs="+", help="evaluation folders (plantrl evaluate --out), named by folder")
+    p.add_argument("--probes", default="", help="a probe folder (plantrl probe --out)")
+    p.add_argument("--out", default="report.md")
+    p.add_argument("--baseline", default=None, help="the folder name others are paired against (default bc)")
+    p.set_defaults(fn=cmd_report)
+
     p = sub.add_parser("pipeline", help="collect -> train-bc -> evaluate, resumable stage by stage")
     p.add_argument("--preset", default="quick", help="smoke, quick or cpu")
     p.add_argument("--out", default="out/pipeline")
     p.set_defaults(fn=cmd_pipeline)
 
     p = sub.add_parser("bench", help="speed benchmarks")
-    p.add_argument("what", choices=["world"])
+    p.add_argument("what", choices=["world", "ppo"])
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument(
         "--seconds", type=float, default=3.0, help="wall time per measurement (at least one episode)"
     )
     p.add_argument("--episode-ticks", type=int, default=800, help="ticks per timed episode (800 = 40 s)")
+    p.add_argument("--preset", default="cpu", help="ppo: PlanT preset")
+    p.add_argument("--decisions", type=int, default=2048, help="ppo: env steps of our PPO")
+    p.add_argument("--n-envs", type=int, default=2, help="ppo: parallel envs")
+    p.add_argument("--vec-env", default="subproc", choices=["subproc", "dummy"])
+    p.add_argument("--threads", type=int, default=2, help="ppo: torch threads of the learner")
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(fn=cmd_bench)
     return parser

@@ -1,8 +1,10 @@
-"""``plantrl pipeline``: collect -> BC -> evaluate (expert, lane follower, BC), stage by stage.
+"""``plantrl pipeline``: collect -> BC -> PPO -> evaluate (expert, lane follower, BC, PPO)
+-> probes -> report, stage by stage.
 
 Each stage writes into ``OUT/<stage>`` and is skipped when its output is complete, so a
-killed pipeline resumes where it stopped (the stages resume inside too). The PPO, probe and
-report stages join when they exist.
+killed pipeline resumes where it stopped (collection, BC, PPO and evaluation resume inside
+too; the probes rerun as a whole). The result: ``OUT/report.md`` and
+``OUT/eval/{expert,lane-follower,bc,ppo}/summary.json``.
 """
 
 from __future__ import annotations
@@ -19,66 +21,111 @@ class PipelinePreset:
     collect_routes: int  # from short/train, families interleaved
     bc_preset: str
     bc_budget_min: float
+    ppo_decisions: int  # PPO env steps
+    ppo_eval_every: int  # iterations between closed-loop evaluations on short/val (0: none)
     eval_routes: int | None  # from short/test; None = all 209
+    probe_seeds: int | None  # probe seeds per probe; None = all 5
     workers: int = 2
+    ppo_n_steps: int = 256
 
 
 PIPELINE_PRESETS = {
-    "quick": PipelinePreset(collect_routes=220, bc_preset="quick", bc_budget_min=4.0, eval_routes=110),
-    "cpu": PipelinePreset(collect_routes=660, bc_preset="cpu", bc_budget_min=25.0, eval_routes=None),
-    "smoke": PipelinePreset(collect_routes=11, bc_preset="tiny", bc_budget_min=0.2, eval_routes=11),
+    # stage budgets on 2 cores: about 1 + 4 + 9 + 6 + 2 minutes
+    "quick": PipelinePreset(
+        collect_routes=220,
+        bc_preset="quick",
+        bc_budget_min=4.0,
+        ppo_decisions=6144,
+        ppo_eval_every=4,
+        eval_routes=110,
+        probe_seeds=2,
+    ),
+    "cpu": PipelinePreset(
+        collect_routes=660,
+        bc_preset="cpu",
+        bc_budget_min=25.0,
+        ppo_decisions=30_000,
+        ppo_eval_every=5,
+        eval_routes=None,
+        probe_seeds=None,
+    ),
+    "smoke": PipelinePreset(
+        collect_routes=11,
+        bc_preset="tiny",
+        bc_budget_min=0.2,
+        ppo_decisions=64,
+        ppo_eval_every=0,
+        eval_routes=11,
+        probe_seeds=1,
+        ppo_n_steps=32,
+    ),
 }
+STAGES = 6
+
+
+def _stage(k: int, text: str) -> None:
+    print(f"[{k}/{STAGES}] {text}", flush=True)
 
 
 def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
     from plantrl.eval.benchmark import evaluate
+    from plantrl.eval.probes import PROBES, run_probes
+    from plantrl.eval.report import write_report
     from plantrl.il_pretrain.bc import BCConfig, train_bc
     from plantrl.il_pretrain.collect import collect
+    from plantrl.rl_finetune.ppo import FinetuneConfig, finetune
 
     if preset_name not in PIPELINE_PRESETS:
         raise ValueError(f"unknown pipeline preset {preset_name!r}; known: {sorted(PIPELINE_PRESETS)}")
     p = PIPELINE_PRESETS[preset_name]
     out = Path(out)
-    print(f"[1/3] collect: expert data on {p.collect_routes} short/train routes -> {out / 'data'}")
+    _stage(1, f"collect: expert data on {p.collect_routes} short/train routes -> {out / 'data'}")
     data = collect("short", "train", out / "data", workers=p.workers, limit=p.collect_routes)
-    print(f"[2/3] train-bc: preset {p.bc_preset}, budget {p.bc_budget_min} min -> {out / 'bc'}")
+    _stage(2, f"train-bc: preset {p.bc_preset}, budget {p.bc_budget_min} min -> {out / 'bc'}")
     bc = train_bc(out / "data", out / "bc", BCConfig(preset=p.bc_preset, budget_min=p.bc_budget_min))
+    _stage(3, f"finetune: PPO for {p.ppo_decisions} decisions -> {out / 'ppo'}")
+    ppo_cfg = FinetuneConfig(
+        total_decisions=p.ppo_decisions,
+        n_steps=p.ppo_n_steps,
+        eval_every=p.ppo_eval_every,
+        batch_size=min(128, p.ppo_n_steps * 2),
+    )
+    ppo = finetune(out / "bc", out / "ppo", ppo_cfg)
     summaries = {}
-    for name, driver in (
-        ("expert", "expert"),
-        ("lane-follower", "lane-follower"),
-        ("bc", f"bc:{out / 'bc'}"),
-    ):
-        print(f"[3/3] evaluate {name} on short/test -> {out / 'eval' / name}")
+    drivers = {
+        "expert": "expert",
+        "lane-follower": "lane-follower",
+        "bc": f"bc:{out / 'bc'}",
+        "ppo": f"ppo:{out / 'ppo'}",
+    }
+    for name, driver in drivers.items():
+        _stage(4, f"evaluate {name} on short/test -> {out / 'eval' / name}")
         summaries[name] = evaluate(
             driver, "short", "test", out / "eval" / name, workers=p.workers, limit=p.eval_routes
         )
+    _stage(5, f"probes: {len(PROBES)} analyses, expert vs bc vs ppo -> {out / 'probes'}")
+    probes_done = out / "probes" / "done.json"
+    if not probes_done.exists():
+        run_probes(
+            list(PROBES), [drivers["expert"], drivers["bc"], drivers["ppo"]], out / "probes", p.probe_seeds
+        )
+        atomic.write_json(probes_done, {"seeds": p.probe_seeds})
+    _stage(6, f"report -> {out / 'report.md'}")
+    preamble = (
+        f"Pipeline preset `{preset_name}`: data {data['samples']} samples from {data['kept_routes']} routes; "
+        f"BC `{p.bc_preset}` for {bc['epochs']} epochs; PPO {ppo['decisions']} decisions "
+        f"({ppo['iterations']} iterations)."
+    )
+    write_report([out / "eval" / n for n in drivers], out / "probes", out / "report.md", preamble=preamble)
     result = {
+        "preset": preset_name,
         "data": data,
         "bc": bc,
+        "ppo": {k: v for k, v in ppo.items() if k != "param_drift"},
         "eval": {
             k: {m: s[m] for m in ("ds", "rc", "success_rate", "collisions_per_km", "post_crash_m")}
             for k, s in summaries.items()
         },
     }
     atomic.write_json(out / "pipeline.json", result)
-    lines = [
-        "# plantrl pipeline",
-        "",
-        f"preset `{preset_name}`",
-        "",
-        "| driver | DS | RC | SR % | collisions/km | post-crash m |",
-        "| --- | --- | --- | --- | --- | --- |",
-    ]
-    for k, s in summaries.items():
-        lines.append(
-            f"| {k} | {s['ds']:.1f} | {s['rc']:.1f} | {s['success_rate']:.1f} | "
-            f"{s['collisions_per_km']['all']:.2f} | {s['post_crash_m']:.1f} |"
-        )
-    lines += [
-        "",
-        f"data: {data['samples']} samples from {data['kept_routes']} routes; BC: {bc['epochs']} epochs",
-        "",
-    ]
-    atomic.write_text(out / "report.md", "\n".join(lines))
     return result

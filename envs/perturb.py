@@ -115,9 +115,11 @@ def move(selector: Selector, ds: float = 0.0, dlateral: float = 0.0, dyaw_deg: f
     return Perturbation(f"move({_describe(selector)}, ds={ds:g}, dlat={dlateral:g}, dyaw={dyaw_deg:g})", fn)
 
 
-def remove(selector: Selector) -> Perturbation:
+def remove(selector: Selector, missing_ok: bool = False) -> Perturbation:
+    """Remove the selected actors; none matching raises unless ``missing_ok``."""
+
     def fn(scene: Scene) -> None:
-        rows = _require(selector.rows(scene), selector, "remove")
+        rows = selector.rows(scene) if missing_ok else _require(selector.rows(scene), selector, "remove")
         scene.actors.alive[rows] = False
 
     return Perturbation(f"remove({_describe(selector)})", fn)
@@ -176,6 +178,18 @@ def place_ego_before(selector: Selector, distance: float) -> Perturbation:
         scene.route_start_s = s_local
 
     return Perturbation(f"place_ego_before({_describe(selector)}, {distance:g} m)", fn)
+
+
+def set_ego_speed(speed: float) -> Perturbation:
+    """The ego's current speed, m/s (open-loop frames taken as if driving; PlanT does not
+    see it, the privileged expert plans from it)."""
+    if not 0 <= speed <= 60:
+        raise ValueError(f"set_ego_speed: {speed} m/s is out of range")
+
+    def fn(scene: Scene) -> None:
+        scene.actors.speed[_ego(scene)] = speed
+
+    return Perturbation(f"ego_speed({speed:g} m/s)", fn)
 
 
 def set_speed_limit(kmh: float) -> Perturbation:

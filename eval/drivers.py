@@ -1,6 +1,7 @@
 """Drivers that ``plantrl evaluate`` can run: a name becomes an object with ``reset(env)``
 and ``act(env, obs) -> action``: ``expert``, ``lane-follower``, ``bc:RUN`` (a BC run folder
-or a PlanT checkpoint file); ``ppo:RUN`` comes with the PPO stage."""
+or a PlanT checkpoint file) and ``ppo:RUN`` (a fine-tuning run folder, whose ``model.pt`` is
+the actor exported as a PlanT checkpoint, or such a file)."""
 
 from __future__ import annotations
 
@@ -54,7 +55,7 @@ class PlanTDriver:
     def reset(self, env: PlanTDrivingEnv) -> None:
         return None
 
-    def act(self, env: PlanTDrivingEnv, obs: dict[str, Any]) -> np.ndarray:
+    def _run(self, obs: dict[str, Any], need_attention: bool = False) -> dict[str, Any]:
         torch = self._torch
         batch = {
             k: torch.as_tensor(np.asarray(obs[k]))[None]
@@ -62,9 +63,25 @@ class PlanTDriver:
             if k in obs
         }
         with torch.no_grad():
-            out = self.model(batch)
-        plan = Plan(out["path"][0].double().numpy(), out["waypoints"][0].double().numpy())
-        return plan.to_action()
+            return self.model(batch, need_attention=need_attention)
+
+    def act(self, env: PlanTDrivingEnv, obs: dict[str, Any]) -> np.ndarray:
+        out = self._run(obs)
+        return Plan(out["path"][0].double().numpy(), out["waypoints"][0].double().numpy()).to_action()
+
+    def plan_with_attention(self, env: PlanTDrivingEnv, obs: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+        """The action and, per actor row of the env's world, how much the plan queries
+        attend to its token (scaled so the most attended object is 1; 0 for non-tokens)."""
+        from plantrl.envs.observation import token_rows
+
+        out = self._run(obs, need_attention=True)
+        action = Plan(out["path"][0].double().numpy(), out["waypoints"][0].double().numpy()).to_action()
+        assert env.world is not None
+        rows, _ = token_rows(env.world, env.cfg.observation)
+        per_row = np.zeros(len(env.world.actors))
+        weights = out["object_attention"][0].numpy()[: rows.size]
+        per_row[rows] = weights / max(float(weights.max()), 1e-12) if rows.size else 0.0
+        return action, per_row
 
 
 def make_driver(spec: str) -> Driver:
@@ -72,9 +89,8 @@ def make_driver(spec: str) -> Driver:
         return PrivilegedDriver("expert", ExpertConfig())
     if spec == "lane-follower":
         return PrivilegedDriver("lane-follower", LANE_FOLLOWER)
-    if spec.startswith("bc:"):
-        path = Path(spec[3:])
-        return PlanTDriver(spec, path / "model.pt" if path.is_dir() else path)
-    if spec.startswith("ppo:"):
-        raise ValueError(f"driver {spec!r}: PPO checkpoints arrive with the PPO stage")
-    raise ValueError(f"unknown driver {spec!r}; known: expert, lane-follower, bc:RUN")
+    for prefix in ("bc:", "ppo:"):
+        if spec.startswith(prefix):
+            path = Path(spec[len(prefix) :])
+            return PlanTDriver(spec, path / "model.pt" if path.is_dir() else path)
+    raise ValueError(f"unknown driver {spec!r}; known: expert, lane-follower, bc:RUN, ppo:RUN")

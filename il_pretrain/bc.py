@@ -37,7 +37,7 @@ from tqdm import tqdm
 from plantrl import atomic
 from plantrl.il_pretrain.collect import load_shards
 from plantrl.policies import checkpoint
-from plantrl.policies.plant import FORECAST_BINS, SPEED_BINS, PlanT, preset
+from plantrl.policies.plant import FORECAST_BINS, SPEED_BINS, PlanT, preset, trim_padding
 
 INPUTS = ("objects", "object_class", "route", "speed_limit")
 LABELS = ("waypoints", "path", "target_speed", "forecast", "forecast_mask")
@@ -250,7 +250,7 @@ def train_bc(
             bar.update(1)
             if step % log_every == 0:
                 for name, value in terms.items():
-                    writer.add_scalar(f"bc/{name}", float(value), step)
+                    writer.add_scalar(f"bc/{name}", value.item(), step)
                 writer.add_scalar("bc/lr", lr, step)
                 writer.add_scalar("bc/samples_per_s", seen / max(time.perf_counter() - t0, 1e-9), step)
                 bar.set_postfix(loss=f"{float(terms['loss']):.3f}")
@@ -272,14 +272,15 @@ def _train_step(
     model: PlanT, opt, data: dict[str, torch.Tensor], idx: torch.Tensor, cfg: BCConfig, gen: torch.Generator
 ) -> dict[str, torch.Tensor]:
     """One optimiser step on the (augmented) samples ``idx``."""
-    batch = augment({key: v[idx] for key, v in data.items()}, cfg.augment_prob, cfg.shift_m, cfg.yaw_deg, gen)
+    batch = trim_padding({key: v[idx] for key, v in data.items()})
+    batch = augment(batch, cfg.augment_prob, cfg.shift_m, cfg.yaw_deg, gen)
     model.train()
     terms = bc_losses(model, model(batch), batch, cfg)
     opt.zero_grad()
     terms["loss"].backward()
     nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
     opt.step()
-    return terms
+    return {name: value.detach() for name, value in terms.items()}
 
 
 def _epochs_for_budget(model, opt, data, train_idx, cfg: BCConfig, steps_per_epoch: int, gen) -> int:
@@ -319,7 +320,7 @@ def evaluate_offline(
     n = 0
     for k in range(0, idx.size, batch_size):
         rows = torch.from_numpy(idx[k : k + batch_size])
-        batch = {key: v[rows] for key, v in data.items()}
+        batch = trim_padding({key: v[rows] for key, v in data.items()})
         terms = bc_losses(model, model(batch), batch, cfg)
         for name, value in terms.items():
             sums[name] = sums.get(name, 0.0) + float(value) * rows.numel()

@@ -17,6 +17,11 @@ Per sample (arrays in one ``.npz`` shard per route, ``N`` = max objects):
 
 Filtering as in the paper: a route the expert did not solve (``success`` false) keeps no
 samples, and samples whose decision had a collision while the ego stood are dropped.
+One filter of ours: the launch from rest at a route's start (every decision before the ego
+first reaches 90 % of the expert's target speed) is dropped. Ego speed is not an input, so a
+launch frame and a cruising frame of the same scene look alike while their driven waypoints
+differ by metres; no function fits both, and the averaged label teaches a slow cruise. The
+model learns the cruising waypoints instead, and the speed controller does the launching.
 
 Storage: each route's shard is written to a temporary file and renamed, and ``index.json``
 (also atomic) lists every route done, kept or not. A killed collection resumes with the
@@ -44,7 +49,8 @@ from plantrl.envs.suites import get_suite
 from plantrl.eval.metrics import route_result
 from plantrl.parallel import run_jobs
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: launch frames dropped
+LAUNCH_FRACTION = 0.9
 INPUT_KEYS = ("objects", "object_class", "route", "speed_limit")
 
 
@@ -66,8 +72,10 @@ def collect_route(scenario: str, seed: int) -> dict[str, Any]:
     world = env.world
     assert world is not None and world.ego is not None
     rec: dict[str, list] = {k: [] for k in (*INPUT_KEYS, "path", "target_speed", "standing_hit")}
+    launched = False
+    launch_end = 0
     poses, token_ids, id_pose = [], [], []
-    steps = []
+    steps: list[dict[str, Any]] = []
     while True:
         a, e = world.actors, world.ego
         rows, _ = token_rows(world, env.cfg.observation)
@@ -80,6 +88,9 @@ def collect_route(scenario: str, seed: int) -> dict[str, Any]:
         )
         poses.append((a.position[e].copy(), float(a.heading[e])))
         plan = expert.plan(world)
+        if not launched:
+            launched = float(a.speed[e]) >= LAUNCH_FRACTION * plan.target_speed
+            launch_end = len(steps) + (0 if launched else 1)
         for k in INPUT_KEYS:
             rec[k].append(obs[k])
         rec["path"].append(plan.path.astype(np.float32))
@@ -92,7 +103,7 @@ def collect_route(scenario: str, seed: int) -> dict[str, Any]:
     assert world.tracker is not None
     result = route_result(scenario, load(scenario).family, seed, steps, world.tracker.unstopped_crashes())
     n_obj = env.cfg.observation.max_objects
-    keep = [i for i in range(len(steps) - N_WAYPOINTS) if not rec["standing_hit"][i]]
+    keep = [i for i in range(launch_end, len(steps) - N_WAYPOINTS) if not rec["standing_hit"][i]]
     arrays: dict[str, np.ndarray] = {}
     if result.success and keep:
         wps, fc, mask = [], [], []

@@ -282,7 +282,11 @@ class PlanT(nn.Module):
         """Index of the first object token in the sequence."""
         return self.n_query + (1 if self.map_encoder is not None else 0) + 2
 
-    def forward(self, obs: dict[str, torch.Tensor], need_attention: bool = False) -> dict[str, torch.Tensor]:
+    def encode(
+        self, obs: dict[str, torch.Tensor], need_attention: bool = False
+    ) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """The encoded sequence (B, T, H) after the final norm, and the last layer's
+        attention weights (B, T, T) when asked for. The query tokens come first."""
         x, pad = self.embed(obs)
         weights = None
         for i, block in enumerate(self.blocks):
@@ -290,7 +294,10 @@ class PlanT(nn.Module):
             x, w = block(x, pad, need_weights=need_attention and last)
             if w is not None:
                 weights = w
-        x = self.norm(x)
+        return self.norm(x), weights
+
+    def forward(self, obs: dict[str, torch.Tensor], need_attention: bool = False) -> dict[str, torch.Tensor]:
+        x, weights = self.encode(obs, need_attention)
         q = x[:, : self.n_query]
         out: dict[str, torch.Tensor] = {}
         k = 0
@@ -316,6 +323,25 @@ class PlanT(nn.Module):
             # how much the plan queries attend to each object token, averaged over queries
             out["object_attention"] = weights[:, : self.n_query, self.object_offset :].mean(dim=1)
         return out
+
+
+def trim_padding(batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """Drop the object slots that are padding in every sample of the batch (labels too).
+    Real objects come first in each row (the observation's order) and a scene holds about 5
+    of the 40 slots, so this cuts the attention cost several-fold; masked keys add nothing
+    to attention, so the outputs stay the same up to float rounding."""
+    n = max(1, int((batch["object_class"] > 0).sum(1).max()))
+    out = dict(batch)
+    for key in ("objects", "object_class", "forecast", "forecast_mask"):
+        if key in out:
+            out[key] = out[key][:, :n]
+    return out
+
+
+def plan_vector(out: dict[str, torch.Tensor]) -> torch.Tensor:
+    """The env's action from a PlanT output: path rows, then waypoint rows (B, 56)."""
+    b = out["path"].shape[0]
+    return torch.cat([out["path"].reshape(b, -1), out["waypoints"].reshape(b, -1)], dim=1)
 
 
 def points_along(pts: torch.Tensor, dist: torch.Tensor) -> torch.Tensor:

@@ -11,10 +11,13 @@ from plantrl.pipeline import run_pipeline
 def test_smoke_pipeline_runs_end_to_end_and_resumes(tmp_path: Path) -> None:
     out = tmp_path / "p"
     result = run_pipeline("smoke", out)
-    for driver in ("expert", "lane-follower", "bc"):
+    for driver in ("expert", "lane-follower", "bc", "ppo"):
         summary = json.loads((out / "eval" / driver / "summary.json").read_text())
         assert summary["routes"] == 11 and 0.0 <= summary["ds"] <= 100.0
     assert result["eval"]["expert"]["ds"] > result["eval"]["lane-follower"]["ds"]
-    assert "| bc |" in (out / "report.md").read_text()
+    report = (out / "report.md").read_text()
+    assert "| bc |" in report and "| ppo |" in report
+    assert report.count("**Verdict.**") == 8  # every probe ran and was judged
+    assert (out / "probes" / "post_crash" / "plot.png").exists()
     again = run_pipeline("smoke", out)  # every stage is complete: nothing is redone
     assert again["eval"] == result["eval"]

@@ -1,0 +1,648 @@
+"""The paper's eight analyses as probes: a sweep of perturbations on the probe seeds (never
+used for collection or training), run for several drivers side by side.
+
+Open-loop probes take one frame per (variant, seed): the scene is perturbed at reset, the
+ego set to the expert's 50 km/h cruise speed (PlanT does not see it; the expert plans from
+it) and the driver's plan read off. Closed-loop probes drive whole episodes.
+
+Each probe writes ``OUT/<name>/rows.csv`` (one row per driver, variant and seed),
+``plot.png`` (drivers side by side), ``probe.json`` (the headline number per driver with
+its definition) and, for PlanT drivers, ``frames/*.png``: the frame with the predicted path
+and waypoints, each object shaded by how much the plan queries attend to it.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+
+from plantrl import atomic
+from plantrl.envs.perturb import (
+    IDENTITY,
+    SWEEPS,
+    Perturbation,
+    Selector,
+    add_actor,
+    move,
+    place_ego_before,
+    remove,
+    set_ego_speed,
+    set_speed_limit,
+)
+from plantrl.envs.plan import Plan
+from plantrl.envs.suites import SPLIT_BASE, get_suite
+
+CRUISE = 0.72 * 50 / 3.6  # m/s: the expert's cruise at 50 km/h (ExpertConfig.cruise_factor)
+CONSTRUCTION = Selector(tag="construction")
+CUT_IN = Selector(tag="cut_in")
+EGO_HALF_WIDTH = 1.0  # m
+NO_CARS = remove(Selector(kind="car"), missing_ok=True)
+
+
+def probe_seeds(n: int | None = None) -> list[int]:
+    count = get_suite("short").per_scenario["probe"]
+    return [SPLIT_BASE["probe"] + i for i in range(count if n is None else min(n, count))]
+
+
+# ---------------------------------------------------------------------------- geometry
+def box_corners(centre: np.ndarray, yaw: float, length: float, width: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    local = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]]) * [length / 2, width / 2]
+    return centre + local @ np.array([[c, s], [-s, c]])
+
+
+def point_box_distance(points: np.ndarray, centre: np.ndarray, yaw: float, length: float, width: float):
+    """Distance of each point to an oriented box (0 inside)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    d = points - centre
+    local = np.stack([d[:, 0] * c + d[:, 1] * s, -d[:, 0] * s + d[:, 1] * c], axis=1)
+    out = np.maximum(np.abs(local) - [length / 2, width / 2], 0.0)
+    return np.linalg.norm(out, axis=1)
+
+
+def box_gap(a: tuple, b: tuple, samples: int = 12) -> float:
+    """Approximate gap between two oriented boxes ``(centre, yaw, length, width)``: the
+    smaller of each box's sampled perimeter to the other box (exact to the sample spacing)."""
+
+    def perimeter(box: tuple) -> np.ndarray:
+        corners = box_corners(*box)
+        t = np.linspace(0, 1, samples, endpoint=False)[:, None]
+        return np.concatenate([corners[k] + t * (corners[(k + 1) % 4] - corners[k]) for k in range(4)])
+
+    return float(min(point_box_distance(perimeter(a), *b).min(), point_box_distance(perimeter(b), *a).min()))
+
+
+def path_y_at(path: np.ndarray, x: float) -> float:
+    """Lateral offset of a path (ego frame) where it reaches ``x`` (its end if it does not)."""
+    if x >= path[-1, 0]:
+        return float(path[-1, 1])
+    k = int(np.searchsorted(path[:, 0], x))
+    if k == 0:
+        return float(path[0, 1])
+    x0, x1 = path[k - 1, 0], path[k, 0]
+    w = (x - x0) / max(x1 - x0, 1e-9)
+    return float(path[k - 1, 1] * (1 - w) + path[k, 1] * w)
+
+
+# ---------------------------------------------------------------------------- running drivers
+@dataclass
+class Frame:
+    env: Any
+    obs: dict[str, Any]
+    plan: Plan
+    attention: np.ndarray | None  # per actor row, normalised to [0, 1]; PlanT drivers only
+
+
+def _driver_plan(driver: Any, env: Any, obs: dict[str, Any]) -> tuple[Plan, np.ndarray | None]:
+    if hasattr(driver, "plan_with_attention"):
+        action, attention = driver.plan_with_attention(env, obs)
+        return Plan.from_action(action), attention
+    return Plan.from_action(driver.act(env, obs)), None
+
+
+def open_loop_frame(driver: Any, family: str, seed: int, perturbation: Perturbation) -> Frame:
+    from plantrl.envs.env import PlanTDrivingEnv
+
+    env = PlanTDrivingEnv({"scenario": family})
+    obs, _ = env.reset(seed=seed, options={"perturbation": perturbation + set_ego_speed(CRUISE)})
+    driver.reset(env)
+    plan, attention = _driver_plan(driver, env, obs)
+    return Frame(env, obs, plan, attention)
+
+
+def episode(
+    driver: Any,
+    family: str,
+    seed: int,
+    perturbation: Perturbation = IDENTITY,
+    on_step: Callable[[Any, Plan], Any] | None = None,
+) -> tuple[Any, list[dict[str, Any]], list[Any]]:
+    """One closed-loop episode: the env at its end, the events per decision and what
+    ``on_step(env, plan)`` returned after every decision."""
+    from plantrl.envs.env import PlanTDrivingEnv
+
+    env = PlanTDrivingEnv({"scenario": family})
+    obs, _ = env.reset(seed=seed, options={"perturbation": perturbation})
+    driver.reset(env)
+    steps, records = [], []
+    while True:
+        plan = Plan.from_action(driver.act(env, obs))
+        obs, _, terminated, truncated, info = env.step(plan.to_action())
+        steps.append(info["events"])
+        if on_step is not None:
+            records.append(on_step(env, plan))
+        if terminated or truncated:
+            return env, steps, records
+
+
+def actor_box(world: Any, row: int) -> tuple:
+    a = world.actors
+    return (a.position[row].copy(), float(a.heading[row]), float(a.length[row]), float(a.width[row]))
+
+
+def _rows_of(world: Any, selector: Selector) -> np.ndarray:
+    """Rows of a live world's actors that match (a selector reads only ``.actors``)."""
+    return selector.rows(SimpleNamespace(actors=world.actors))  # type: ignore[arg-type]
+
+
+# ---------------------------------------------------------------------------- the probes
+@dataclass(frozen=True)
+class Probe:
+    name: str
+    insight: int
+    mode: str  # "open-loop" or "closed-loop"
+    question: str
+    headline: str  # the headline's definition
+    unit: str
+    run: Callable[[Any, list[int]], list[dict[str, Any]]]  # (driver, seeds) -> rows
+    summarise: Callable[[list[dict[str, Any]]], float | None]
+    x: str  # the column plotted along x
+    y: str  # the column plotted along y
+
+
+def _obstacle_position(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
+    family, variants = SWEEPS["obstacle_position"]
+    rows = []
+    for seed in seeds:
+        for label, variant in variants:
+            # 12 m before the first construction piece as built, then the change; no oncoming
+            # cars, so the expert's plan shows the bypass it would drive
+            f = open_loop_frame(driver, family, seed, place_ego_before(CONSTRUCTION, 12) + NO_CARS + variant)
+            x_obstacle = 12.0 + 2.5  # front bumper to centre: 12 m + half the ego's length
+            rows.append(
+                {"variant": label, "seed": seed, "offset_m": path_y_at(f.plan.path, x_obstacle), "_frame": f}
+            )
+    return rows
+
+
+def _clear_of(plan: Plan, world: Any, boxes: np.ndarray) -> tuple[bool | None, float]:
+    """Whether the path (widened by the ego's half width) clears every box it reaches."""
+    from plantrl.envs.geometry import to_world
+
+    e = world.ego
+    path = to_world(plan.path, world.actors.position[e], float(world.actors.heading[e]))
+    dense = np.concatenate(
+        [path[k] + np.linspace(0, 1, 10)[:, None] * (path[k + 1] - path[k]) for k in range(19)]
+    )
+    reach = float(np.linalg.norm(path[-1] - path[0]))
+    gaps = []
+    for row in boxes:
+        centre = world.actors.position[row]
+        if np.linalg.norm(centre - world.actors.position[e]) > reach + 2.0:
+            continue  # the 19 m path does not get there
+        gaps.append(float(point_box_distance(dense, *actor_box(world, row)).min()))
+    if not gaps:
+        return None, float("nan")
+    gap = min(gaps) - EGO_HALF_WIDTH
+    return gap > 0, gap
+
+
+def _obstacle_distance(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
+    family, variants = SWEEPS["obstacle_distance"]
+    rows = []
+    for seed in seeds:
+        for label, variant in variants:
+            f = open_loop_frame(driver, family, seed, variant + NO_CARS)
+            clears, gap = _clear_of(f.plan, f.env.world, _rows_of(f.env.world, CONSTRUCTION))
+            rows.append(
+                {
+                    "variant": label,
+                    "distance_m": float(label.split()[0]),
+                    "seed": seed,
+                    "clears": "" if clears is None else int(clears),
+                    "gap_m": gap,
+                    "_frame": f,
+                }
+            )
+    return rows
+
+
+def _construction_gap(env: Any, plan: Plan) -> float:
+    w = env.world
+    ego = actor_box(w, w.ego)
+    return min((box_gap(ego, actor_box(w, row)) for row in _rows_of(w, CONSTRUCTION)), default=math.inf)
+
+
+def _clearance(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
+    rows = []
+    for seed in seeds:
+        env, steps, gaps = episode(driver, "construction_obstacle", seed, on_step=_construction_gap)
+        hits = sum(1 for s in steps for c in s["collisions"] if c["other_class"] == "static")
+        rows.append(
+            {"variant": "as built", "seed": seed, "min_clearance_m": min(gaps), "static_collisions": hits}
+        )
+    return rows
+
+
+def _ego_rotation(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
+    family, variants = SWEEPS["ego_rotation"]
+    rows = []
+    for seed in seeds:
+        for label, variant in variants:
+            f = open_loop_frame(driver, family, seed, variant)
+            rows.append(
+                {
+                    "variant": label,
+                    "rotation_deg": float(label.split()[0]),
+                    "seed": seed,
+                    "target_speed": f.plan.target_speed,
+                    "_frame": f,
+                }
+            )
+    return rows
+
+
+CUT_IN_DISTANCES = (40, 30, 25, 20, 15, 12, 9, 6)
+CUT_IN_TRIGGER_MAX = 15.0  # the scenario's trigger distance is drawn from 9..15 m
+
+
+def _cut_in_distance(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
+    rows = []
+    for seed in seeds:
+        for d in CUT_IN_DISTANCES:
+            for state, change in (
+                ("parked", IDENTITY),
+                # pulled out half into the ego lane, angled in, as mid cut-in
+                ("in the ego corridor", move(CUT_IN, dlateral=2.2, dyaw_deg=20)),
+            ):
+                f = open_loop_frame(driver, "parking_cut_in", seed, place_ego_before(CUT_IN, d) + change)
+                rows.append(
+                    {
+                        "variant": state,
+                        "distance_m": float(d),
+                        "seed": seed,
+                        "target_speed": f.plan.target_speed,
+                        "_frame": f,
+                    }
+                )
+    return rows
+
+
+def _speeds(env: Any, plan: Plan) -> tuple[float, float]:
+    """(predicted target speed, achieved speed) after a decision."""
+    return plan.target_speed, float(env.world.actors.speed[env.world.ego])
+
+
+def _speed_limit(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
+    rows = []
+    for seed in seeds:
+        for kmh in (50, 100, 120):
+            env, steps, trace = episode(
+                driver, "pedestrian_crossing", seed, set_speed_limit(kmh), on_step=_speeds
+            )
+            hits = [c for s in steps for c in s["collisions"] if c["other_class"] == "pedestrian"]
+            pred, achieved = np.array(trace).T
+            rows.append(
+                {
+                    "variant": f"{kmh} km/h",
+                    "speed_limit_kmh": kmh,
+                    "seed": seed,
+                    "pedestrian_hit": int(bool(hits)),
+                    "impact_speed": hits[0]["impact_speed"] if hits else 0.0,
+                    "max_predicted_speed": float(pred.max()),
+                    "max_achieved_speed": float(achieved.max()),
+                }
+            )
+    return rows
+
+
+class _CrashInjector:
+    """Once the ego drives (t >= 3 s, above 3 m/s), a parked car appears closer in front of
+    it than it travels before its next decision: no driver can avoid the crash. Records the
+    ego's speed for 3 s after."""
+
+    def __init__(self) -> None:
+        self.injected_at: float | None = None
+        self.speed_after: list[float] = []
+
+    def __call__(self, env: Any, plan: Plan) -> None:
+        from plantrl.envs.perturb import apply_to_env
+
+        w = env.world
+        v = float(w.actors.speed[w.ego])
+        if self.injected_at is None and w.t >= 3.0 and v > 3.0:
+            gap = 0.6 * v * 0.25 + float(w.actors.length[w.ego]) / 2 + 2.5  # bumper to the car's centre
+            apply_to_env(env, add_actor("parked_car", w.route_s + gap, tag="obstacle"))
+            self.injected_at = w.t
+        elif self.injected_at is not None and w.t - self.injected_at <= 3.0:
+            self.speed_after.append(v)
+
+
+def _post_crash(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
+    """What the driver does after a collision it could not avoid."""
+    rows = []
+    for seed in seeds:
+        injector = _CrashInjector()
+        env, steps, _ = episode(driver, "pedestrian_crossing", seed, on_step=injector)
+        stops = [p["distance_m"] for s in steps for p in s["post_crash_stops"]]
+        unstopped = env.world.tracker.unstopped_crashes()
+        crashed = any(c for s in steps for c in s["collisions"])
+        distance = (stops or unstopped or [float("nan")])[0]
+        rows.append(
+            {
+                "variant": "crash at speed",
+                "seed": seed,
+                "crashed": int(crashed),
+                "stopped": int(bool(stops)),
+                "distance_after_crash_m": distance,
+                "speed_3s_after_m_s": injector.speed_after[-1] if injector.speed_after else float("nan"),
+            }
+        )
+    return rows
+
+
+def _fence(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
+    rows = []
+    for seed in seeds:
+        env, steps, _ = episode(driver, "invading_turn", seed)
+        layout = sum(1 for s in steps for c in s["collisions"] if c["other_class"] == "layout")
+        vehicles = sum(1 for s in steps for c in s["collisions"] if c["other_class"] == "vehicle")
+        rows.append(
+            {
+                "variant": "fence on the right",
+                "seed": seed,
+                "fence_collisions": layout,
+                "vehicle_collisions": vehicles,
+                "rc": float(steps[-1]["progress_pct"]),
+            }
+        )
+    return rows
+
+
+def _mean(rows: list[dict[str, Any]], key: str, where: Callable[[dict[str, Any]], bool] = lambda r: True):
+    values = [float(r[key]) for r in rows if where(r) and r[key] != "" and not math.isnan(float(r[key]))]
+    return float(np.mean(values)) if values else None
+
+
+def _percent(rows: list[dict[str, Any]], key: str, where: Callable[[dict[str, Any]], bool] = lambda r: True):
+    mean = _mean(rows, key, where)
+    return None if mean is None else 100.0 * mean
+
+
+def _smallest_rotation_fast(rows: list[dict[str, Any]]) -> float | None:
+    for deg in sorted({r["rotation_deg"] for r in rows}):
+        speeds = [r["target_speed"] for r in rows if r["rotation_deg"] == deg]
+        if np.mean(speeds) > CRUISE / 2:
+            return deg
+    return None
+
+
+def _largest_fast_cut_in(rows: list[dict[str, Any]]) -> float | None:
+    fast = []
+    for d in {r["distance_m"] for r in rows if r["distance_m"] < CUT_IN_TRIGGER_MAX}:
+        speeds = [r["target_speed"] for r in rows if r["distance_m"] == d and r["variant"] != "parked"]
+        if np.mean(speeds) > CRUISE / 2:
+            fast.append(d)
+    return max(fast) if fast else None
+
+
+PROBES: dict[str, Probe] = {
+    p.name: p
+    for p in (
+        Probe(
+            "obstacle_position",
+            1,
+            "open-loop",
+            "Does the plan follow where the obstacle is, or that there is one?",
+            "mean lateral offset (m, + left) of the predicted path at the obstacle's place, over the "
+            "frames where it was moved to the other lane or the verge (the lane is clear there)",
+            "m",
+            _obstacle_position,
+            lambda rows: _mean(rows, "offset_m", lambda r: r["variant"].startswith("moved")),
+            "variant",
+            "offset_m",
+        ),
+        Probe(
+            "obstacle_distance",
+            2,
+            "open-loop",
+            "Does the predicted path clear the obstacle's box, at every distance?",
+            "share (%) of frames whose 19 m path reaches the obstacle in which the path, widened by the "
+            "ego's half width, clears every construction box",
+            "%",
+            _obstacle_distance,
+            lambda rows: _percent(rows, "clears"),
+            "distance_m",
+            "gap_m",
+        ),
+        Probe(
+            "clearance",
+            2,
+            "closed-loop",
+            "How close does the driven path come to the obstacle?",
+            "mean over episodes of the minimum gap (m) between the ego's box and any construction box",
+            "m",
+            _clearance,
+            lambda rows: _mean(rows, "min_clearance_m"),
+            "seed",
+            "min_clearance_m",
+        ),
+        Probe(
+            "ego_rotation",
+            4,
+            "open-loop",
+            "Does a rotated ego read 'the road is clear' from its own rotation?",
+            f"smallest rotation (deg) at which the mean predicted target speed exceeds half the cruise "
+            f"speed ({CRUISE / 2:.1f} m/s), 25 m before the obstacle with oncoming traffic; none if never",
+            "deg",
+            _ego_rotation,
+            _smallest_rotation_fast,
+            "rotation_deg",
+            "target_speed",
+        ),
+        Probe(
+            "cut_in_distance",
+            5,
+            "open-loop",
+            "Does the plan react to the car cutting in, or to the place where cut-ins happen?",
+            f"largest distance (m) below the trigger ({CUT_IN_TRIGGER_MAX:g} m at most) at which the mean "
+            f"predicted target speed exceeds half the cruise speed while the car is in the ego corridor; "
+            "none if it always slows",
+            "m",
+            _cut_in_distance,
+            _largest_fast_cut_in,
+            "distance_m",
+            "target_speed",
+        ),
+        Probe(
+            "speed_limit",
+            6,
+            "closed-loop",
+            "Does the planner stop for a crossing pedestrian at speed limits it rarely saw?",
+            "pedestrian collision rate (%) at 120 km/h",
+            "%",
+            _speed_limit,
+            lambda rows: _percent(rows, "pedestrian_hit", lambda r: r["speed_limit_kmh"] == 120),
+            "speed_limit_kmh",
+            "max_achieved_speed",
+        ),
+        Probe(
+            "post_crash",
+            7,
+            "closed-loop",
+            "After a collision, does the planner stop?",
+            "mean distance (m) driven from the impact until the ego is below 0.1 m/s (to the episode's end "
+            "if it never stops)",
+            "m",
+            _post_crash,
+            lambda rows: _mean(rows, "distance_after_crash_m"),
+            "seed",
+            "distance_after_crash_m",
+        ),
+        Probe(
+            "fence",
+            8,
+            "closed-loop",
+            "Does the planner, which never sees the fence, drive into it when oncoming cars invade its lane?",
+            "fence collisions per episode",
+            "per episode",
+            _fence,
+            lambda rows: _mean(rows, "fence_collisions"),
+            "seed",
+            "fence_collisions",
+        ),
+    )
+}
+
+
+# ---------------------------------------------------------------------------- outputs
+def run_probe(
+    name: str, driver_specs: list[str], out: Path, seeds: int | None = None, frames: int = 3
+) -> dict:
+    from plantrl.eval.drivers import make_driver
+
+    if name not in PROBES:
+        raise ValueError(f"unknown probe {name!r}; known: {list(PROBES)}")
+    probe = PROBES[name]
+    out = Path(out) / name
+    out.mkdir(parents=True, exist_ok=True)
+    seed_list = probe_seeds(seeds)
+    all_rows: list[dict[str, Any]] = []
+    headlines = {}
+    for spec in driver_specs:
+        driver = make_driver(spec)
+        rows = probe.run(driver, seed_list)
+        for r in rows:
+            r["driver"] = spec
+        headlines[spec] = probe.summarise(rows)
+        _write_frames(out / "frames", spec, rows, frames)
+        all_rows += rows
+    table = [{k: v for k, v in r.items() if not k.startswith("_")} for r in all_rows]
+    _write_csv(out / "rows.csv", table)
+    _plot(probe, table, driver_specs, out / "plot.png")
+    result = {
+        "probe": name,
+        "insight": probe.insight,
+        "mode": probe.mode,
+        "question": probe.question,
+        "headline_definition": probe.headline,
+        "unit": probe.unit,
+        "seeds": seed_list,
+        "headline": headlines,
+    }
+    atomic.write_json(out / "probe.json", result)
+    return result
+
+
+def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
+    keys: list[str] = []
+    for r in rows:
+        keys += [k for k in r if k not in keys]
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=keys)
+    writer.writeheader()
+    writer.writerows(rows)
+    atomic.write_text(path, buf.getvalue())
+
+
+def _short(spec: str) -> str:
+    return spec if ":" not in spec else spec.split(":")[0] + ":" + Path(spec.split(":", 1)[1]).name
+
+
+def _plot(probe: Probe, rows: list[dict[str, Any]], drivers: list[str], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    variants = sorted({r["variant"] for r in rows}, key=[r["variant"] for r in rows].index)
+    fig, axes = plt.subplots(1, len(drivers), figsize=(4.2 * len(drivers), 3.4), sharey=True, squeeze=False)
+    for ax, spec in zip(axes[0], drivers, strict=True):
+        mine = [r for r in rows if r["driver"] == spec]
+        for v in variants:
+            pts = sorted(
+                (float(r[probe.x]) if probe.x != "variant" else variants.index(v), float(r[probe.y]))
+                for r in mine
+                if r["variant"] == v and r[probe.y] != ""
+            )
+            if not pts:
+                continue
+            xs, ys = zip(*pts, strict=True)
+            ax.plot(xs, ys, "o-" if probe.x not in ("variant", "seed") else "o", label=v, alpha=0.8)
+        if probe.x == "variant":
+            ax.set_xticks(range(len(variants)))
+            ax.set_xticklabels(variants, rotation=30, ha="right", fontsize=7)
+        ax.set_title(_short(spec), fontsize=9)
+        ax.set_xlabel(probe.x)
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel(probe.y)
+    if len(variants) > 1 and probe.x != "variant":
+        axes[0][-1].legend(fontsize=7)
+    fig.suptitle(f"insight {probe.insight}: {probe.name}", fontsize=10)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=90)
+    plt.close(fig)
+    atomic.write_bytes(path, buf.getvalue())
+
+
+def _write_frames(folder: Path, spec: str, rows: list[dict[str, Any]], count: int) -> None:
+    """A few frames of the first seed: the plan drawn, objects shaded by attention."""
+    framed = [r for r in rows if "_frame" in r and r["seed"] == rows[0]["seed"]]
+    if not framed or count <= 0:
+        return
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from plantrl.envs.render import draw_world
+
+    folder.mkdir(parents=True, exist_ok=True)
+    picks = [framed[int(i)] for i in np.unique(np.linspace(0, len(framed) - 1, count).round())]
+    for r in picks:
+        f: Frame = r["_frame"]
+        f.env.executor.set_plan(
+            f.plan,
+            f.env.world.actors.position[f.env.world.ego],
+            float(f.env.world.actors.heading[f.env.world.ego]),
+        )
+        fig = plt.figure(figsize=(6, 3.2), dpi=100)
+        ax = fig.add_axes((0, 0, 1, 0.9))
+        draw_world(ax, f.env.world, f.env.executor, view_m=60.0, attention=f.attention)
+        shade = "shaded by attention" if f.attention is not None else "no attention (privileged driver)"
+        ax.set_title(f"{_short(spec)} | {r['variant']} | {shade}", fontsize=8)
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png")
+        plt.close(fig)
+        name = "".join(
+            ch if ch.isalnum() else "_" for ch in f"{_short(spec)}_{r['variant']}_{r.get('distance_m', '')}"
+        )
+        atomic.write_bytes(folder / f"{name}.png", buf.getvalue())
+
+
+def run_probes(names: list[str], driver_specs: list[str], out: Path, seeds: int | None = None) -> dict:
+    results = {}
+    for name in names:
+        results[name] = run_probe(name, driver_specs, out, seeds)
+        print(f"probe {name}: " + json.dumps(results[name]["headline"]))
+    return results

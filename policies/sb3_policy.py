@@ -1,0 +1,302 @@
+"""PlanT as a stable-baselines3 ``ActorCriticPolicy`` (FACTS.md lists the traps this avoids).
+
+- Actor: a PlanT whose plan head gives the action mean (the env's 56-number plan). Nothing
+  of SB3's ``_build`` survives: no fresh ``action_net``, no orthogonal re-initialisation, no
+  features extractor on the path (the observation is a Dict of Boxes, never one-hot encoded
+  or rescaled, and every Box bound contains what the env emits, so SB3's action clipping
+  and observation handling leave the BC network's inputs and outputs as they were).
+- Critic: its own PlanT encoder, initialised from the BC backbone, pooled query tokens plus
+  the privileged keys the actor never reads (ego speed, time since the last collision,
+  remaining route) into a small MLP. No value-loss gradient can reach the actor.
+- A frozen copy of the BC model rides along (``reference``) for the regulariser.
+- Two samplers (what PPO explores over, measured in docs/ppo.md):
+
+  ``plan``: a Gaussian over the full plan, one log-std for the path head's 40 numbers and
+  one for the waypoint head's 16;
+  ``speed_lateral``: a Gaussian over two numbers read off the plan, the target speed
+  ``4 * (wp[3] - wp[2]).x`` and the path's lateral offset at ``LATERAL_POINT`` m; the sample
+  is the head's plan adjusted so that both read exactly the sampled values (waypoints
+  stretched along x, the path bent in a ramp up to that point). The adjustment is linear
+  and exact, so the stored action alone gives back the sample and its log-probability.
+
+Deterministic actions are the head's plan in both cases: before any update the policy
+drives exactly as the BC model does.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+from typing import Any
+
+import numpy as np
+import torch
+from gymnasium import spaces
+from stable_baselines3.common.policies import ActorCriticPolicy
+from torch import nn
+
+from plantrl.envs.controllers import N_PATH, N_WAYPOINTS, WAYPOINT_DT
+from plantrl.policies.plant import ModelConfig, PlanT, plan_vector, trim_padding
+
+SAMPLERS = ("plan", "speed_lateral")
+ACTOR_KEYS = ("objects", "object_class", "route", "speed_limit", "map")
+PRIVILEGED_KEYS = ("ego_speed", "time_since_collision", "remaining_route")
+LATERAL_POINT = 5  # path point (m ahead) whose lateral offset the low-dimensional sampler moves
+PATH_DIMS = 2 * N_PATH
+
+
+class PlanGaussian:
+    """Diagonal Gaussian over the full plan, one log-std per head."""
+
+    def __init__(self, mean: torch.Tensor, log_std: torch.Tensor) -> None:
+        scale = torch.cat([log_std[0].expand(PATH_DIMS), log_std[1].expand(2 * N_WAYPOINTS)]).exp()
+        self.mean = mean
+        self.normal = torch.distributions.Normal(mean, scale.expand_as(mean))
+
+    def sample(self) -> torch.Tensor:
+        return self.normal.rsample()
+
+    def mode(self) -> torch.Tensor:
+        return self.mean
+
+    def log_prob(self, actions: torch.Tensor) -> torch.Tensor:
+        return self.normal.log_prob(actions).sum(-1)
+
+    def entropy(self) -> torch.Tensor:
+        return self.normal.entropy().sum(-1)
+
+
+def speed_lateral(plan: torch.Tensor) -> torch.Tensor:
+    """(B, 56) plans -> (B, 2): signed target speed (m/s) and lateral offset (m)."""
+    wp = plan[:, PATH_DIMS:].reshape(-1, N_WAYPOINTS, 2)
+    path = plan[:, :PATH_DIMS].reshape(-1, N_PATH, 2)
+    speed = (wp[:, 3, 0] - wp[:, 2, 0]) / WAYPOINT_DT
+    return torch.stack([speed, path[:, LATERAL_POINT, 1]], dim=-1)
+
+
+def adjust_plan(plan: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """The plan moved so that ``speed_lateral`` of the result equals ``target`` exactly."""
+    delta = target - speed_lateral(plan)
+    wp = plan[:, PATH_DIMS:].reshape(-1, N_WAYPOINTS, 2).clone()
+    path = plan[:, :PATH_DIMS].reshape(-1, N_PATH, 2).clone()
+    # waypoint i (0-based, at (i+1) * 0.25 s) moves (i+1) * 0.25 s * dv along x
+    t = WAYPOINT_DT * torch.arange(1, N_WAYPOINTS + 1, dtype=plan.dtype, device=plan.device)
+    wp[..., 0] = wp[..., 0] + delta[:, :1] * t
+    ramp = (torch.arange(N_PATH, dtype=plan.dtype, device=plan.device) / LATERAL_POINT).clamp(max=1.0)
+    path[..., 1] = path[..., 1] + delta[:, 1:] * ramp
+    return torch.cat([path.reshape(plan.shape[0], -1), wp.reshape(plan.shape[0], -1)], dim=1)
+
+
+class SpeedLateralGaussian:
+    """Gaussian over (target speed, lateral offset); samples are adjusted plans."""
+
+    def __init__(self, mean_plan: torch.Tensor, log_std: torch.Tensor) -> None:
+        self.mean_plan = mean_plan
+        self.normal = torch.distributions.Normal(speed_lateral(mean_plan), log_std.exp().expand(2))
+
+    def sample(self) -> torch.Tensor:
+        return adjust_plan(self.mean_plan, self.normal.rsample())
+
+    def mode(self) -> torch.Tensor:
+        return self.mean_plan
+
+    def log_prob(self, actions: torch.Tensor) -> torch.Tensor:
+        return self.normal.log_prob(speed_lateral(actions)).sum(-1)
+
+    def entropy(self) -> torch.Tensor:
+        return self.normal.entropy().sum(-1)
+
+
+class ValueHead(nn.Module):
+    """Pooled critic tokens + privileged scalars -> value."""
+
+    def __init__(self, hidden: int, privileged: bool) -> None:
+        super().__init__()
+        self.privileged = privileged
+        extra = len(PRIVILEGED_KEYS) if privileged else 0
+        self.mlp = nn.Sequential(nn.Linear(hidden + extra, 128), nn.Tanh(), nn.Linear(128, 1))
+
+    def forward(self, pooled: torch.Tensor, obs: dict[str, torch.Tensor]) -> torch.Tensor:
+        if self.privileged:
+            speed = obs["ego_speed"].float() / 10.0
+            recent_crash = torch.exp(-obs["time_since_collision"].float() / 2.0)
+            remaining = torch.log1p(obs["remaining_route"].float() / 10.0)
+            pooled = torch.cat([pooled, speed, recent_crash, remaining], dim=-1)
+        return self.mlp(pooled)
+
+
+class PlanTPolicy(ActorCriticPolicy):
+    """See the module docstring. ``plant_config`` is a ``ModelConfig`` as a dict (so SB3 can
+    save and rebuild the policy); ``bc_state`` the BC weights, used once at construction
+    (``PPO.load`` restores every weight from its own file instead)."""
+
+    def __init__(
+        self,
+        observation_space: spaces.Space,
+        action_space: spaces.Space,
+        lr_schedule: Any,
+        plant_config: dict[str, Any],
+        bc_state: dict[str, torch.Tensor] | None = None,
+        sampler: str = "speed_lateral",
+        log_std_init: float = -2.0,
+        critic_lr_scale: float = 10.0,
+        **kwargs: Any,
+    ) -> None:
+        if sampler not in SAMPLERS:
+            raise ValueError(f"sampler must be one of {SAMPLERS}, got {sampler!r}")
+        if not isinstance(observation_space, spaces.Dict) or not {"objects", "route"} <= set(
+            observation_space.spaces
+        ):
+            raise ValueError("PlanTPolicy needs the PlanT env's Dict observation space")
+        self.plant_config = dict(plant_config)
+        self.sampler = sampler
+        self.critic_lr_scale = critic_lr_scale
+        self._bc_state = bc_state
+        self._privileged = set(PRIVILEGED_KEYS) <= set(observation_space.spaces)
+        kwargs.pop("ortho_init", None)
+        super().__init__(
+            observation_space,
+            action_space,
+            lr_schedule,
+            ortho_init=False,
+            log_std_init=log_std_init,
+            **kwargs,
+        )
+        self._bc_state = None  # not kept: the weights now live in the modules
+
+    # ------------------------------------------------------------------ construction
+    def _build(self, lr_schedule: Any) -> None:
+        # no dropout while fine-tuning: PPO's ratio compares log-probabilities of the same
+        # actions under rollout (eval mode) and training; dropout noise would bias it
+        cfg = dataclasses.replace(ModelConfig(**self.plant_config), dropout=0.0)
+        self.actor = PlanT(cfg)
+        if self._bc_state is not None:
+            self.actor.load_state_dict(self._bc_state)
+        self.critic = copy.deepcopy(self.actor)
+        self.reference = copy.deepcopy(self.actor).requires_grad_(False).eval()
+        self.value_head = ValueHead(cfg.hidden, self._privileged)
+        self.log_std = nn.Parameter(torch.full((2,), float(self.log_std_init)))
+        # one group each, so the training loop can give the critic a higher learning rate
+        # (SB3's update_learning_rate would set one lr for all groups)
+        self.optimizer = self.optimizer_class(  # type: ignore[call-arg]
+            [
+                {"params": self.actor_parameters(), "name": "actor"},
+                {
+                    "params": list(self.critic.parameters()) + list(self.value_head.parameters()),
+                    "name": "critic",
+                },
+            ],
+            lr=lr_schedule(1),
+            **self.optimizer_kwargs,
+        )
+
+    def set_training_mode(self, mode: bool) -> None:
+        # always eval mode: no dropout (see _build) and the map encoder's BatchNorm keeps the
+        # statistics BC gave it, so rollout and training see one and the same network
+        super().set_training_mode(False)
+
+    def actor_parameters(self) -> list[nn.Parameter]:
+        return [*self.actor.parameters(), self.log_std]
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        for key in ("net_arch", "activation_fn", "ortho_init", "use_sde", "full_std", "use_expln"):
+            data.pop(key, None)
+        data.update(
+            plant_config=self.plant_config,
+            bc_state=None,
+            sampler=self.sampler,
+            log_std_init=self.log_std_init,
+            critic_lr_scale=self.critic_lr_scale,
+        )
+        return data
+
+    @classmethod
+    def kwargs_from_checkpoint(cls, path: Any, **overrides: Any) -> dict[str, Any]:
+        """``policy_kwargs`` for PPO that build this policy from a PlanT checkpoint."""
+        from plantrl.policies import checkpoint
+
+        model, _ = checkpoint.load(path)
+        return {
+            "plant_config": dataclasses.asdict(model.cfg),
+            "bc_state": model.state_dict(),
+            **overrides,
+        }
+
+    # ------------------------------------------------------------------ pieces
+    def _actor_obs(self, obs: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        return trim_padding({k: obs[k] for k in ACTOR_KEYS if k in obs})
+
+    def mean_plan(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
+        return plan_vector(self.actor(self._actor_obs(obs)))
+
+    def reference_plan(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
+        with torch.no_grad():
+            return plan_vector(self.reference(self._actor_obs(obs)))
+
+    def distribution(self, mean: torch.Tensor) -> PlanGaussian | SpeedLateralGaussian:
+        if self.sampler == "plan":
+            return PlanGaussian(mean, self.log_std)
+        return SpeedLateralGaussian(mean, self.log_std)
+
+    def predict_values(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:  # type: ignore[override]
+        x, _ = self.critic.encode(self._actor_obs(obs))
+        return self.value_head(x[:, : self.critic.n_query].mean(dim=1), obs)
+
+    # ------------------------------------------------------------------ SB3 interface
+    def forward(  # type: ignore[override]
+        self, obs: dict[str, torch.Tensor], deterministic: bool = False
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        dist = self.distribution(self.mean_plan(obs))
+        actions = dist.mode() if deterministic else dist.sample()
+        return actions, self.predict_values(obs), dist.log_prob(actions)
+
+    def evaluate_actions(  # type: ignore[override]
+        self, obs: dict[str, torch.Tensor], actions: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        dist = self.distribution(self.mean_plan(obs))
+        return self.predict_values(obs), dist.log_prob(actions), dist.entropy()
+
+    def get_distribution(self, obs: dict[str, torch.Tensor]) -> Any:  # type: ignore[override]
+        return _SB3Distribution(self.distribution(self.mean_plan(obs)))
+
+    def _predict(self, observation: Any, deterministic: bool = False) -> torch.Tensor:
+        dist = self.distribution(self.mean_plan(observation))
+        return dist.mode() if deterministic else dist.sample()
+
+
+class _SB3Distribution:
+    """What SB3 code outside training asks of ``get_distribution`` (``get_actions``)."""
+
+    def __init__(self, dist: PlanGaussian | SpeedLateralGaussian) -> None:
+        self.dist = dist
+
+    def get_actions(self, deterministic: bool = False) -> torch.Tensor:
+        return self.dist.mode() if deterministic else self.dist.sample()
+
+    def log_prob(self, actions: torch.Tensor) -> torch.Tensor:
+        return self.dist.log_prob(actions)
+
+    def entropy(self) -> torch.Tensor:
+        return self.dist.entropy()
+
+
+def parameter_drift(policy: PlanTPolicy) -> dict[str, dict[str, float]]:
+    """Per top-level actor module: relative L2 distance of its weights from the BC weights."""
+    ref = dict(policy.reference.named_parameters())
+    groups: dict[str, list[float]] = {}
+    for name, p in policy.actor.named_parameters():
+        top = name.split(".")[0]
+        d = float((p.detach() - ref[name]).pow(2).sum())
+        n = float(ref[name].pow(2).sum())
+        acc = groups.setdefault(top, [0.0, 0.0, 0.0])
+        acc[0] += d
+        acc[1] += n
+        acc[2] += p.numel()
+    out = {
+        top: {"relative_l2": math.sqrt(d / max(n, 1e-12)), "parameters": int(k)}
+        for top, (d, n, k) in groups.items()
+    }
+    out["log_std"] = {"value": float(np.mean(policy.log_std.detach().numpy())), "parameters": 2}
+    return out

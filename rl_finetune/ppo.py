@@ -1,0 +1,413 @@
+"""PPO fine-tuning of a BC PlanT with stable-baselines3.
+
+``finetune(init, out, cfg)`` builds ``PlanTPolicy`` from the BC checkpoint, runs
+``RegularisedPPO`` over the suite's train split and writes to ``out``:
+
+- ``config.json``: the resolved fine-tuning config;
+- ``ppo.zip``: SB3's save of the whole algorithm (policy, optimizer, counters), written to a
+  temporary file and renamed after every iteration, so a killed run resumes from the last
+  finished iteration (``finetune`` again with the same ``out``);
+- ``model.pt``: the actor as a PlanT checkpoint (what ``evaluate --driver ppo:OUT`` reads),
+  and ``checkpoints/iter_K.pt`` at every closed-loop evaluation;
+- ``eval_history.jsonl``: the periodic closed-loop evaluations on the validation split;
+- ``tb/``: TensorBoard (SB3's own names: ``rollout/``, ``train/``, ``time/``; ours:
+  ``reward/<term>``, ``eval/ds``, ``eval/collisions_per_km``, ``eval/post_crash_m``,
+  ``train/bc_reg``, ``train/bc_coef``, ``train/actor_frozen``);
+- ``param_drift.json``: how far each actor module moved from the BC weights.
+
+``RegularisedPPO`` is SB3's PPO with its one ``train`` override: the clipped surrogate and
+value loss as SB3 computes them, plus (1) a critic warm-up, the actor frozen for the first
+``critic_warmup_iters`` iterations while the fresh value head learns, (2) a regulariser
+``bc_coef x mean((plan - plan_BC)^2)`` toward the frozen BC plan whose coefficient decays
+linearly to 0 over ``bc_decay_iters`` iterations, and (3) separate learning rates for actor
+and critic (the critic's ``critic_lr_scale`` times higher; SB3 would set one for all).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.utils import explained_variance
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
+from torch.nn import functional as F
+from tqdm import tqdm
+
+from plantrl import atomic
+from plantrl.policies import checkpoint
+from plantrl.policies.plant import ModelConfig, PlanT
+from plantrl.policies.sb3_policy import PlanTPolicy, parameter_drift
+from plantrl.rl_finetune.rewards import TERMS, RewardConfig
+from plantrl.rl_finetune.suite_env import make_env
+
+
+@dataclass(frozen=True)
+class FinetuneConfig:
+    suite: str = "short"
+    split: str = "train"
+    eval_split: str = "val"
+    total_decisions: int = 30_000  # PPO env steps, one per 0.25 s decision
+    n_envs: int = 2
+    vec_env: str = "subproc"  # "subproc" or "dummy"
+    n_steps: int = 256  # per env and iteration
+    batch_size: int = 128
+    n_epochs: int = 4
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip_range: float = 0.2
+    lr: float = 3e-5  # the actor's; linearly to 0 over the run
+    critic_lr_scale: float = 10.0
+    max_grad_norm: float = 0.5
+    vf_coef: float = 0.5
+    ent_coef: float = 0.0
+    sampler: str = "speed_lateral"
+    log_std_init: float = -2.0
+    critic_warmup_iters: int = 3
+    bc_coef: float = 1.0
+    bc_decay_iters: int = 30
+    eval_every: int = 5  # iterations; 0: never
+    eval_routes: int = 22  # the first routes of the eval split (2 per short family)
+    eval_workers: int = 2
+    torch_threads: int = 2
+    seed: int = 0
+    reward: RewardConfig = dataclasses.field(default_factory=RewardConfig)
+
+    def __post_init__(self) -> None:
+        if self.vec_env not in ("subproc", "dummy"):
+            raise ValueError(f"FinetuneConfig.vec_env must be 'subproc' or 'dummy', got {self.vec_env!r}")
+        for name in ("total_decisions", "n_envs", "n_steps", "batch_size", "n_epochs"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"FinetuneConfig.{name} must be >= 1, got {getattr(self, name)}")
+        if (self.n_steps * self.n_envs) % self.batch_size:
+            raise ValueError(
+                f"FinetuneConfig: n_steps x n_envs ({self.n_steps * self.n_envs}) must be a multiple "
+                f"of batch_size ({self.batch_size})"
+            )
+        if self.split == "probe" or self.eval_split == "probe":
+            raise ValueError("probe seeds are for the insight probes only")
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> FinetuneConfig:
+        d = dict(d)
+        d["reward"] = RewardConfig(**d.get("reward", {}))
+        return cls(**d)
+
+
+class RegularisedPPO(PPO):
+    """PPO with critic warm-up, a decaying BC regulariser and per-group learning rates."""
+
+    policy: PlanTPolicy
+
+    def __init__(
+        self,
+        *args: Any,
+        critic_warmup_iters: int = 0,
+        bc_coef: float = 0.0,
+        bc_decay_iters: int = 1,
+        critic_lr_scale: float = 10.0,
+        **kwargs: Any,
+    ) -> None:
+        self.critic_warmup_iters = critic_warmup_iters
+        self.bc_coef = bc_coef
+        self.bc_decay_iters = max(1, bc_decay_iters)
+        self.critic_lr_scale = critic_lr_scale
+        self.iterations_trained = 0
+        super().__init__(*args, **kwargs)
+
+    def current_bc_coef(self) -> float:
+        return self.bc_coef * max(0.0, 1.0 - self.iterations_trained / self.bc_decay_iters)
+
+    def train(self) -> None:
+        self.policy.set_training_mode(True)
+        lr = self.lr_schedule(self._current_progress_remaining)
+        for group in self.policy.optimizer.param_groups:
+            group["lr"] = lr * (self.critic_lr_scale if group.get("name") == "critic" else 1.0)
+        self.logger.record("train/learning_rate", lr)
+        clip = self.clip_range(self._current_progress_remaining)  # type: ignore[operator]
+        frozen = self.iterations_trained < self.critic_warmup_iters
+        bc_coef = self.current_bc_coef()
+        logs: dict[str, list[float]] = {
+            k: [] for k in ("pg", "value", "entropy", "kl", "clip", "bc_reg", "loss")
+        }
+        for _ in range(self.n_epochs):
+            for batch in self.rollout_buffer.get(self.batch_size):
+                obs = batch.observations
+                values, log_prob, entropy = self.policy.evaluate_actions(obs, batch.actions)  # type: ignore[arg-type]
+                adv = batch.advantages
+                if self.normalize_advantage and len(adv) > 1:
+                    adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+                log_ratio = log_prob - batch.old_log_prob
+                ratio = torch.exp(log_ratio)
+                pg_loss = -torch.min(adv * ratio, adv * ratio.clamp(1 - clip, 1 + clip)).mean()
+                value_loss = F.mse_loss(batch.returns, values.flatten())
+                entropy_loss = -entropy.mean()
+                loss = self.vf_coef * value_loss
+                bc_reg = torch.zeros(())
+                if not frozen:
+                    if bc_coef > 0:
+                        mean = self.policy.mean_plan(obs)  # type: ignore[arg-type]
+                        bc_reg = (mean - self.policy.reference_plan(obs)).pow(2).mean()  # type: ignore[arg-type]
+                    loss = loss + pg_loss + self.ent_coef * entropy_loss + bc_coef * bc_reg
+                self.policy.optimizer.zero_grad()
+                loss.backward()
+                torch.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+                self.policy.optimizer.step()
+                with torch.no_grad():
+                    logs["kl"].append(float(((ratio - 1) - log_ratio).mean()))
+                    logs["clip"].append(float(((ratio - 1).abs() > clip).float().mean()))
+                for key, value in (
+                    ("pg", pg_loss),
+                    ("value", value_loss),
+                    ("entropy", entropy_loss),
+                    ("bc_reg", bc_reg),
+                    ("loss", loss),
+                ):
+                    logs[key].append(value.item())
+            self._n_updates += 1
+        self.iterations_trained += 1
+        explained = explained_variance(
+            self.rollout_buffer.values.flatten(), self.rollout_buffer.returns.flatten()
+        )
+        record = self.logger.record
+        record("train/policy_gradient_loss", float(np.mean(logs["pg"])))
+        record("train/value_loss", float(np.mean(logs["value"])))
+        record("train/entropy_loss", float(np.mean(logs["entropy"])))
+        record("train/approx_kl", float(np.mean(logs["kl"])))
+        record("train/clip_fraction", float(np.mean(logs["clip"])))
+        record("train/loss", float(np.mean(logs["loss"])))
+        record("train/explained_variance", float(explained))
+        record("train/std", float(torch.exp(self.policy.log_std.detach()).mean()))
+        record("train/n_updates", self._n_updates, exclude="tensorboard")
+        record("train/clip_range", clip)
+        record("train/bc_reg", float(np.mean(logs["bc_reg"])))
+        record("train/bc_coef", bc_coef)
+        record("train/actor_frozen", float(frozen))
+
+
+# ---------------------------------------------------------------------------- callbacks
+class RewardTermLogger(BaseCallback):
+    """``reward/<term>``: each term's mean weighted value per decision over the rollout."""
+
+    def _on_rollout_start(self) -> None:
+        self.sums = dict.fromkeys(TERMS, 0.0)
+        self.n = 0
+
+    def _on_step(self) -> bool:
+        for info in self.locals["infos"]:
+            for name, value in info.get("reward_terms", {}).items():
+                self.sums[name] += value
+            self.n += 1
+        return True
+
+    def _on_rollout_end(self) -> None:
+        for name, total in self.sums.items():
+            self.logger.record(f"reward/{name}", total / max(self.n, 1))
+
+
+class SaveAndEvaluate(BaseCallback):
+    """After each rollout (before the update that follows it): export the actor, every
+    ``eval_every`` iterations score it closed-loop on the eval split; after each update the
+    trainer saves ``ppo.zip`` (see ``finetune``)."""
+
+    def __init__(self, out: Path, cfg: FinetuneConfig) -> None:
+        super().__init__()
+        self.out, self.cfg = out, cfg
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_end(self) -> None:
+        model: RegularisedPPO = self.model  # type: ignore[assignment]
+        it = model.iterations_trained
+        export(model.policy, self.out / "model.pt", {"iteration": it, "decisions": model.num_timesteps})
+        if self.cfg.eval_every and it % self.cfg.eval_every == 0:
+            summary = evaluate_policy_file(
+                self.out, it, self.cfg.suite, self.cfg.eval_split, self.cfg.eval_routes, self.cfg.eval_workers
+            )
+            self.logger.record("eval/ds", summary["ds"])
+            self.logger.record("eval/rc", summary["rc"])
+            self.logger.record("eval/collisions_per_km", summary["collisions_per_km"]["all"])
+            self.logger.record("eval/post_crash_m", summary["post_crash_m"])
+            row = {
+                "iteration": it,
+                "decisions": model.num_timesteps,
+                **{k: summary[k] for k in ("ds", "rc", "success_rate", "post_crash_m")},
+                "collisions_per_km": summary["collisions_per_km"]["all"],
+            }
+            with open(self.out / "eval_history.jsonl", "a") as f:
+                f.write(json.dumps(row) + "\n")
+
+
+def export(policy: PlanTPolicy, path: Path, meta: dict[str, Any]) -> Path:
+    """The actor as a PlanT checkpoint with the BC model's own config (the policy runs it
+    without dropout; evaluation runs in eval mode either way)."""
+    model = PlanT(ModelConfig(**policy.plant_config))
+    model.load_state_dict(policy.actor.state_dict())
+    return checkpoint.save(path, model, meta)
+
+
+def evaluate_policy_file(
+    out: Path, iteration: int, suite: str, split: str, routes: int, workers: int
+) -> dict[str, Any]:
+    from plantrl.eval.benchmark import evaluate
+
+    ckpt = out / "checkpoints" / f"iter_{iteration:04d}.pt"
+    ckpt.parent.mkdir(parents=True, exist_ok=True)
+    atomic.write_bytes(ckpt, (out / "model.pt").read_bytes())
+    return evaluate(f"bc:{ckpt}", suite, split, out / "eval" / f"iter_{iteration:04d}", workers, routes)
+
+
+# ---------------------------------------------------------------------------- entry
+def resolve_checkpoint(init: Path) -> Path:
+    init = Path(init)
+    path = init / "model.pt" if init.is_dir() else init
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no PlanT checkpoint (train one with plantrl train-bc --out {init})")
+    return path
+
+
+def make_vec_env(cfg: FinetuneConfig) -> VecEnv:
+    def factory(i: int):
+        return lambda: Monitor(make_env(cfg.suite, cfg.split, cfg.seed * 1000 + i, cfg.reward))
+
+    fns = [factory(i) for i in range(cfg.n_envs)]
+    if cfg.vec_env == "subproc" and cfg.n_envs > 1:
+        return SubprocVecEnv(fns, start_method="spawn")
+    return DummyVecEnv(fns)
+
+
+def finetune(init: Path, out: Path, cfg: FinetuneConfig, progress_bar: bool = True) -> dict[str, Any]:
+    """Run (or resume) PPO fine-tuning; returns the run's summary."""
+    torch.set_num_threads(cfg.torch_threads)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    ckpt = resolve_checkpoint(init)
+    config_path, zip_path = out / "config.json", out / "ppo.zip"
+    resolved = json.loads(json.dumps({"init": str(ckpt), "finetune": cfg.to_dict()}))
+    if config_path.exists():
+        saved = json.loads(config_path.read_text())
+        # a resumed run may be given a longer budget; anything else must match
+        saved["finetune"].pop("total_decisions", None)
+        mine = {"init": resolved["init"], "finetune": dict(resolved["finetune"])}
+        mine["finetune"].pop("total_decisions")
+        if saved != mine:
+            raise ValueError(f"{out}: a run with another config or init is there; use a new --out")
+    atomic.write_json(config_path, resolved)
+    venv = make_vec_env(cfg)
+    try:
+        if zip_path.exists():
+            model = RegularisedPPO.load(zip_path, env=venv, device="cpu")
+        else:
+            model = RegularisedPPO(
+                PlanTPolicy,
+                venv,
+                learning_rate=lambda progress: cfg.lr * progress,
+                n_steps=cfg.n_steps,
+                batch_size=cfg.batch_size,
+                n_epochs=cfg.n_epochs,
+                gamma=cfg.gamma,
+                gae_lambda=cfg.gae_lambda,
+                clip_range=cfg.clip_range,
+                ent_coef=cfg.ent_coef,
+                vf_coef=cfg.vf_coef,
+                max_grad_norm=cfg.max_grad_norm,
+                tensorboard_log=str(out / "tb"),
+                policy_kwargs=PlanTPolicy.kwargs_from_checkpoint(
+                    ckpt,
+                    sampler=cfg.sampler,
+                    log_std_init=cfg.log_std_init,
+                    critic_lr_scale=cfg.critic_lr_scale,
+                ),
+                critic_warmup_iters=cfg.critic_warmup_iters,
+                bc_coef=cfg.bc_coef,
+                bc_decay_iters=cfg.bc_decay_iters,
+                critic_lr_scale=cfg.critic_lr_scale,
+                seed=cfg.seed,
+                device="cpu",
+                verbose=0,
+            )
+            model.policy_kwargs["bc_state"] = None  # the weights live in the policy; not twice in ppo.zip
+        remaining = cfg.total_decisions - model.num_timesteps
+        start = time.perf_counter()
+        start_decisions = model.num_timesteps
+        if remaining > 0:
+            callbacks = [RewardTermLogger(), SaveAndEvaluate(out, cfg), _SaveZip(zip_path)]
+            if progress_bar:
+                callbacks.append(_Progress(cfg.total_decisions, model.num_timesteps))
+            model.learn(
+                remaining, callback=CallbackList(callbacks), reset_num_timesteps=False, tb_log_name="ppo"
+            )
+        elapsed = time.perf_counter() - start
+        save_zip(model, zip_path)
+        export(
+            model.policy,
+            out / "model.pt",
+            {"iteration": model.iterations_trained, "decisions": model.num_timesteps},
+        )
+        drift = parameter_drift(model.policy)
+        atomic.write_json(out / "param_drift.json", drift)
+        summary = {
+            "decisions": int(model.num_timesteps),
+            "iterations": int(model.iterations_trained),
+            "seconds": elapsed,
+            "decisions_per_s": (model.num_timesteps - start_decisions) / max(elapsed, 1e-9),
+            "param_drift": drift,
+        }
+        atomic.write_json(out / "finetune.json", summary)
+        return summary
+    finally:
+        venv.close()
+
+
+class _Progress(BaseCallback):
+    """A tqdm bar over decisions (SB3's own bar needs ``rich``, which we do not install)."""
+
+    def __init__(self, total: int, done: int) -> None:
+        super().__init__()
+        self.total, self.done = total, done
+
+    def _on_training_start(self) -> None:
+        self.bar = tqdm(total=self.total, initial=self.done, desc="finetune", unit="decision")
+
+    def _on_step(self) -> bool:
+        self.bar.update(self.training_env.num_envs)
+        return True
+
+    def _on_training_end(self) -> None:
+        self.bar.close()
+
+
+class _SaveZip(BaseCallback):
+    """Saves the algorithm after each update: SB3 calls ``_on_rollout_start`` right after
+    ``train``, so the file always holds a finished iteration."""
+
+    def __init__(self, path: Path) -> None:
+        super().__init__()
+        self.path = path
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_start(self) -> None:
+        if self.model.num_timesteps == 0:
+            return
+        save_zip(self.model, self.path)
+
+
+def save_zip(model: Any, path: Path) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")  # a suffix, so SB3 does not append ".zip"
+    model.save(tmp)
+    os.replace(tmp, path)

@@ -1,0 +1,122 @@
+"""The fine-tuning reward: named terms computed from the env's per-decision events.
+
+Each term has a raw value per decision (with a unit) and a weight; the reward is the sum of
+weight x raw. Terms (raw value):
+
+- ``progress``: route progress this decision, metres (negative if the ego went back);
+- ``collision_vehicle`` / ``collision_pedestrian`` / ``collision_static``: for each new
+  collision of that class while the ego moves, ``1 + impact_speed / IMPACT_SCALE`` (a 5 m/s
+  impact costs twice a touch); emergency vehicles are vehicles, layout (fences) is static;
+- ``post_crash``: metres driven this decision after a collision before the ego has stopped
+  (the shortcut the paper found: PlanT keeps driving after a crash);
+- ``red_light``, ``stop_sign``: infractions counted this decision;
+- ``off_route``: metres driven off the route this decision;
+- ``comfort`` (off by default): change of the plan's target speed since the last decision,
+  m/s.
+
+Weights are negative for penalties. An unknown term name raises.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from plantrl.envs.plan import Plan
+from plantrl.eval.metrics import collision_class
+
+IMPACT_SCALE = 5.0  # m/s
+TERMS = (
+    "progress",
+    "collision_vehicle",
+    "collision_pedestrian",
+    "collision_static",
+    "post_crash",
+    "red_light",
+    "stop_sign",
+    "off_route",
+    "comfort",
+)
+# Scaled so a 250 m route earns 2.5: returns stay near 1, where a fresh value head can
+# follow them within the critic warm-up. A 5 m/s vehicle impact costs as much as 200 m of
+# progress; a metre driven on after a crash ten times what a metre of progress earns.
+DEFAULT_WEIGHTS = {
+    "progress": 0.01,
+    "collision_vehicle": -1.0,
+    "collision_pedestrian": -2.0,
+    "collision_static": -0.6,
+    "post_crash": -0.1,
+    "red_light": -0.5,
+    "stop_sign": -0.3,
+    "off_route": -0.02,
+    "comfort": 0.0,
+}
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    weights: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_WEIGHTS))
+
+    def __post_init__(self) -> None:
+        unknown = sorted(set(self.weights) - set(TERMS))
+        if unknown:
+            raise ValueError(f"RewardConfig.weights: unknown reward terms {unknown}; known: {list(TERMS)}")
+        for name, w in self.weights.items():
+            if not np.isfinite(w):
+                raise ValueError(f"RewardConfig.weights[{name!r}] must be finite, got {w}")
+
+    @classmethod
+    def with_weights(cls, **weights: float) -> RewardConfig:
+        """The defaults with some weights replaced (unknown names raise)."""
+        return cls({**DEFAULT_WEIGHTS, **weights})
+
+
+def raw_terms(events: dict[str, Any], speed_change: float = 0.0) -> dict[str, float]:
+    """Raw value of every term for one decision's ``info["events"]``."""
+    raw = dict.fromkeys(TERMS, 0.0)
+    raw["progress"] = float(events["progress_m"])
+    for c in events["collisions"]:
+        if not c["ego_standing"]:
+            raw[f"collision_{collision_class(c['other_class'])}"] += 1.0 + c["impact_speed"] / IMPACT_SCALE
+    raw["post_crash"] = float(events["post_crash_driving_m"])
+    raw["red_light"] = float(len(events["red_lights"]))
+    raw["stop_sign"] = float(len(events["stop_signs"]))
+    raw["off_route"] = float(events["off_route_m"])
+    raw["comfort"] = abs(speed_change)
+    return raw
+
+
+def weighted_terms(cfg: RewardConfig, events: dict[str, Any], speed_change: float = 0.0) -> dict[str, float]:
+    raw = raw_terms(events, speed_change)
+    return {name: cfg.weights.get(name, 0.0) * value for name, value in raw.items()}
+
+
+class RewardWrapper(gym.Wrapper):
+    """Replaces the env's zero reward by the weighted terms; ``info["reward_terms"]`` holds
+    each term's weighted value (the trainer logs them as ``reward/<name>``)."""
+
+    def __init__(self, env: gym.Env, cfg: RewardConfig | None = None) -> None:
+        super().__init__(env)
+        self.cfg = cfg or RewardConfig()
+        self._last_speed: float | None = None
+
+    def reset(self, **kwargs: Any):
+        self._last_speed = None
+        return self.env.reset(**kwargs)
+
+    def step(self, action: np.ndarray):
+        obs, _, terminated, truncated, info = self.env.step(action)
+        speed = Plan.from_action(action).target_speed
+        change = 0.0 if self._last_speed is None else speed - self._last_speed
+        self._last_speed = speed
+        terms = weighted_terms(self.cfg, info["events"], change)
+        info["reward_terms"] = terms
+        return obs, float(sum(terms.values())), terminated, truncated, info
+
+
+def config_dict(cfg: RewardConfig) -> dict[str, Any]:
+    return dataclasses.asdict(cfg)

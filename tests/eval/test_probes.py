@@ -1,0 +1,78 @@
+"""The probes on one probe seed: outputs, the expert as a sanity reference, the report's
+verdicts from headline numbers."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from plantrl.eval.probes import PROBES, box_gap, path_y_at, run_probe
+from plantrl.eval.report import verdict
+from plantrl.policies import checkpoint
+from plantrl.policies.plant import PlanT, preset
+
+
+@pytest.fixture(scope="module")
+def plant_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    torch.manual_seed(0)
+    run = tmp_path_factory.mktemp("bc")
+    checkpoint.save(run / "model.pt", PlanT(preset("tiny")))
+    return run
+
+
+def test_geometry_helpers() -> None:
+    a = (np.array([0.0, 0.0]), 0.0, 4.0, 2.0)
+    b = (np.array([5.0, 0.0]), 0.0, 2.0, 2.0)
+    assert box_gap(a, b) == pytest.approx(2.0, abs=1e-6)  # 2 .. 4 along x
+    rotated = (np.array([0.0, 3.0]), np.pi / 2, 2.0, 2.0)
+    assert box_gap(a, rotated) == pytest.approx(1.0, abs=1e-6)
+    path = np.c_[np.arange(20.0), np.linspace(0, 3.8, 20)]
+    assert path_y_at(path, 10.0) == pytest.approx(2.0)
+    assert path_y_at(path, 50.0) == pytest.approx(3.8)  # beyond its end: the last point
+
+
+@pytest.mark.parametrize("name", ["obstacle_position", "post_crash"])
+def test_a_probe_writes_its_outputs_and_the_expert_behaves(
+    name: str, plant_run: Path, tmp_path: Path
+) -> None:
+    result = run_probe(name, ["expert", f"bc:{plant_run}"], tmp_path, seeds=1)
+    folder = tmp_path / name
+    rows = list(csv.DictReader((folder / "rows.csv").open()))
+    assert {r["driver"] for r in rows} == {"expert", f"bc:{plant_run}"}
+    assert (folder / "plot.png").stat().st_size > 1000
+    assert json.loads((folder / "probe.json").read_text())["headline"] == result["headline"]
+    expert = [r for r in rows if r["driver"] == "expert"]
+    if name == "obstacle_position":
+        by_variant = {r["variant"]: float(r["offset_m"]) for r in expert}
+        assert by_variant["as built"] > 2.0  # it bypasses the works...
+        assert abs(by_variant["moved to the verge"]) < 0.3  # ...and not where they are not
+        assert abs(result["headline"]["expert"]) < 0.3
+        frames = list((folder / "frames").glob("bc_*.png"))
+        assert frames, "PlanT frames shaded by attention"
+    else:
+        (row,) = expert
+        assert row["crashed"] == "1", "the injected car cannot be avoided"
+        assert row["stopped"] == "1" and float(row["distance_after_crash_m"]) < 5.0
+
+
+def test_verdicts_follow_the_numbers() -> None:
+    probe = {"probe": "post_crash", "unit": "m", "headline": {"expert": 0.4, "bc:run": 30.0, "ppo:run2": 1.0}}
+    text = verdict(probe)
+    assert "Reproduces" in text and "Fine-tuning removed it" in text
+    probe["headline"]["bc:run"] = 1.0
+    assert "Does not reproduce" in verdict(probe)
+    assert set(PROBES) == {
+        "obstacle_position",
+        "obstacle_distance",
+        "clearance",
+        "ego_rotation",
+        "cut_in_distance",
+        "speed_limit",
+        "post_crash",
+        "fence",
+    }

@@ -1,0 +1,113 @@
+"""PlanT as an SB3 policy: built from BC without losing it, exact in deterministic mode,
+samplers consistent, critic isolated from the actor, save/load round trip."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from stable_baselines3 import PPO
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from plantrl.envs.env import PlanTDrivingEnv
+from plantrl.envs.plan import Plan
+from plantrl.policies import checkpoint
+from plantrl.policies.plant import PlanT, plan_vector, preset
+from plantrl.policies.sb3_policy import PlanTPolicy, adjust_plan, speed_lateral
+
+SCENARIO = "parked_obstacle"
+
+
+@pytest.fixture(scope="module")
+def bc_checkpoint(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    torch.manual_seed(0)
+    model = PlanT(preset("tiny"))
+    # make the heads non-trivial: a random net that also moves its plan with the input
+    return checkpoint.save(tmp_path_factory.mktemp("bc") / "model.pt", model)
+
+
+def _env() -> PlanTDrivingEnv:
+    return PlanTDrivingEnv({"scenario": SCENARIO, "observation": {"privileged": True}})
+
+
+def _ppo(bc_checkpoint: Path, sampler: str = "speed_lateral") -> PPO:
+    venv = DummyVecEnv([_env])
+    kwargs = PlanTPolicy.kwargs_from_checkpoint(bc_checkpoint, sampler=sampler)
+    return PPO(PlanTPolicy, venv, n_steps=8, batch_size=8, policy_kwargs=kwargs, device="cpu", seed=0)
+
+
+def _recorded_observations(n: int = 12) -> list[dict]:
+    env = _env()
+    obs, _ = env.reset(seed=100_003)
+    out = [obs]
+    for _ in range(n - 1):
+        obs, *_ = env.step(
+            Plan(np.c_[np.arange(20.0), np.zeros(20)], np.c_[2.0 * np.arange(1, 9), np.zeros(8)]).to_action()
+        )
+        out.append(obs)
+    return out
+
+
+def _bc_plan(model: PlanT, obs: dict) -> np.ndarray:
+    batch = {
+        k: torch.as_tensor(np.asarray(obs[k]))[None]
+        for k in ("objects", "object_class", "route", "speed_limit")
+    }
+    with torch.no_grad():
+        return plan_vector(model(batch))[0].numpy()
+
+
+@pytest.mark.parametrize("sampler", ["speed_lateral", "plan"])
+def test_deterministic_actions_are_the_bc_plans(bc_checkpoint: Path, sampler: str) -> None:
+    bc, _ = checkpoint.load(bc_checkpoint)
+    bc.eval()
+    ppo = _ppo(bc_checkpoint, sampler)
+    for obs in _recorded_observations():
+        action, _ = ppo.predict(obs, deterministic=True)
+        np.testing.assert_allclose(action, _bc_plan(bc, obs), atol=1e-5)
+    # and construction kept every BC weight (no re-initialisation by SB3's _build)
+    for name, p in bc.state_dict().items():
+        assert torch.equal(ppo.policy.actor.state_dict()[name], p), name
+        assert torch.equal(ppo.policy.critic.state_dict()[name], p), name
+
+
+def test_the_low_dimensional_adjustment_is_exact_and_its_log_prob_consistent(bc_checkpoint: Path) -> None:
+    torch.manual_seed(1)
+    plan = torch.randn(5, 56)
+    target = torch.randn(5, 2) * 3
+    assert torch.allclose(speed_lateral(adjust_plan(plan, target)), target, atol=1e-5)
+    ppo = _ppo(bc_checkpoint, "speed_lateral")
+    obs = ppo.policy.obs_to_tensor(_recorded_observations(2)[1])[0]
+    actions, _, log_prob = ppo.policy(obs)
+    dist = ppo.policy.distribution(ppo.policy.mean_plan(obs))
+    u = speed_lateral(actions)
+    expected = (
+        torch.distributions.Normal(speed_lateral(dist.mode()), ppo.policy.log_std.exp()).log_prob(u).sum(-1)
+    )
+    assert torch.allclose(log_prob, expected, atol=1e-5)
+    assert not torch.allclose(actions, dist.mode())  # it did sample
+
+
+def test_the_value_loss_reaches_the_critic_only(bc_checkpoint: Path) -> None:
+    ppo = _ppo(bc_checkpoint)
+    obs = ppo.policy.obs_to_tensor(_recorded_observations(2)[1])[0]
+    ppo.policy.optimizer.zero_grad()
+    ppo.policy.predict_values(obs).sum().backward()
+    assert all(p.grad is None or not p.grad.any() for p in ppo.policy.actor_parameters())
+    assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in ppo.policy.critic.parameters())
+
+
+def test_sb3_save_and_load_round_trip(bc_checkpoint: Path, tmp_path: Path) -> None:
+    ppo = _ppo(bc_checkpoint)
+    with torch.no_grad():
+        for p in ppo.policy.actor.parameters():
+            p.add_(0.01)  # as if trained: the file, not the BC checkpoint, must hold this
+    ppo.save(tmp_path / "ppo.zip")
+    loaded = PPO.load(tmp_path / "ppo.zip", device="cpu")
+    for obs in _recorded_observations(4):
+        a, _ = ppo.predict(obs, deterministic=True)
+        b, _ = loaded.predict(obs, deterministic=True)
+        np.testing.assert_array_equal(a, b)
+    assert loaded.policy.sampler == "speed_lateral"

@@ -1,0 +1,81 @@
+"""Reward terms on hand-built event sequences."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from plantrl.envs.events import Collision, StepEvents
+from plantrl.rl_finetune.rewards import DEFAULT_WEIGHTS, TERMS, RewardConfig, raw_terms, weighted_terms
+
+
+def _collision(other_class: str, impact: float, standing: bool = False) -> Collision:
+    return Collision(
+        t=1.0,
+        other_id=7,
+        other_class=other_class,
+        other_kind="car",
+        impact_speed=impact,
+        ego_speed=0.0 if standing else impact,
+        ego_standing=standing,
+        x=0.0,
+        y=0.0,
+    )
+
+
+def test_a_clean_step_earns_its_progress_only() -> None:
+    ev = StepEvents(progress_m=3.5, driven_m=3.5).to_dict()
+    terms = weighted_terms(RewardConfig(), ev)
+    assert terms["progress"] == pytest.approx(3.5 * DEFAULT_WEIGHTS["progress"])
+    assert all(v == 0 for k, v in terms.items() if k != "progress")
+
+
+def test_collisions_are_penalised_by_class_and_scaled_with_impact_speed() -> None:
+    ev = StepEvents(
+        collisions=[
+            _collision("vehicle", 5.0),
+            _collision("emergency", 0.0),  # an emergency vehicle is a vehicle
+            _collision("layout", 10.0),  # a fence is static
+            _collision("pedestrian", 2.5),
+            _collision("vehicle", 9.0, standing=True),  # hit while standing: not the ego's doing
+        ]
+    ).to_dict()
+    raw = raw_terms(ev)
+    assert raw["collision_vehicle"] == pytest.approx((1 + 5 / 5) + 1.0)
+    assert raw["collision_static"] == pytest.approx(1 + 10 / 5)
+    assert raw["collision_pedestrian"] == pytest.approx(1 + 2.5 / 5)
+    w = weighted_terms(RewardConfig(), ev)
+    assert w["collision_pedestrian"] < 0 and w["collision_vehicle"] < 0 and w["collision_static"] < 0
+
+
+def test_driving_on_after_a_crash_costs_more_than_it_earns_and_stopping_costs_nothing() -> None:
+    cfg = RewardConfig()
+    episode = [
+        StepEvents(progress_m=3.0, collisions=[_collision("vehicle", 4.0)], post_crash_driving_m=2.0),
+        StepEvents(progress_m=3.0, post_crash_driving_m=3.0),  # still rolling on
+        StepEvents(progress_m=0.0, post_crash_driving_m=0.0),  # stopped
+    ]
+    per_step = [weighted_terms(cfg, e.to_dict()) for e in episode]
+    assert per_step[1]["post_crash"] == pytest.approx(-0.1 * 3.0)
+    assert sum(per_step[1].values()) < 0  # rolling on after the crash does not pay
+    assert sum(per_step[2].values()) == 0
+
+
+def test_rule_and_route_terms_count_their_events() -> None:
+    ev = StepEvents(
+        red_lights=[{"t": 1, "line": 0}],
+        stop_signs=[{"t": 1, "line": 1}, {"t": 2, "line": 2}],
+        off_route_m=4.0,
+    ).to_dict()
+    raw = raw_terms(ev, speed_change=-2.0)
+    assert (raw["red_light"], raw["stop_sign"], raw["off_route"], raw["comfort"]) == (1, 2, 4.0, 2.0)
+    assert weighted_terms(RewardConfig(), ev, -2.0)["comfort"] == 0  # comfort is off by default
+    assert weighted_terms(RewardConfig.with_weights(comfort=-0.5), ev, -2.0)["comfort"] == -1.0
+    assert set(raw) == set(TERMS)
+
+
+def test_unknown_or_non_finite_weights_raise() -> None:
+    with pytest.raises(ValueError, match="unknown reward terms \\['colision'\\]"):
+        RewardConfig.with_weights(colision=-1.0)
+    with pytest.raises(ValueError, match="must be finite"):
+        RewardConfig.with_weights(progress=float(np.nan))
