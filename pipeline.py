@@ -26,7 +26,7 @@ class PipelinePreset:
     eval_routes: int | None  # from short/test; None = all 209
     probe_seeds: int | None  # probe seeds per probe; None = all 5
     workers: int = 2
-    ppo_n_steps: int = 256
+    ppo_n_steps: int = 128
 
 
 PIPELINE_PRESETS = {
@@ -88,7 +88,7 @@ def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
         total_decisions=p.ppo_decisions,
         n_steps=p.ppo_n_steps,
         eval_every=p.ppo_eval_every,
-        batch_size=min(128, p.ppo_n_steps * 2),
+        batch_size=min(256, p.ppo_n_steps * 4),
     )
     ppo = finetune(out / "bc", out / "ppo", ppo_cfg)
     summaries = {}

@@ -86,7 +86,7 @@ def draw_world(
             colour = LIGHT_COLOUR[light_of_row.get(int(row), 2)]
         else:
             colour = KIND_COLOUR[kind]
-        alpha = 0.9 if attention is None else 0.25 + 0.75 * float(attention[row])
+        alpha = 0.9 if attention is None or row == world.ego else 0.25 + 0.75 * float(attention[row])
         ax.add_patch(
             Polygon(
                 corners[row],

@@ -46,7 +46,7 @@ from tqdm import tqdm
 from plantrl import atomic
 from plantrl.policies import checkpoint
 from plantrl.policies.plant import ModelConfig, PlanT
-from plantrl.policies.sb3_policy import PlanTPolicy, parameter_drift
+from plantrl.policies.sb3_policy import SAMPLERS, PlanTPolicy, parameter_drift
 from plantrl.rl_finetune.rewards import TERMS, RewardConfig
 from plantrl.rl_finetune.suite_env import make_env
 
@@ -56,12 +56,13 @@ class FinetuneConfig:
     suite: str = "short"
     split: str = "train"
     eval_split: str = "val"
-    total_decisions: int = 30_000  # PPO env steps, one per 0.25 s decision
-    n_envs: int = 2
+    total_decisions: int = 30_720  # PPO env steps, one per 0.25 s decision: 60 iterations
+    n_envs: int = 4
     vec_env: str = "subproc"  # "subproc" or "dummy"
-    n_steps: int = 256  # per env and iteration
-    batch_size: int = 128
-    n_epochs: int = 4
+    n_steps: int = 128  # per env and iteration
+    # 2 epochs of 256: the update costs about twice the rollout already (docs/ppo.md)
+    batch_size: int = 256
+    n_epochs: int = 2
     gamma: float = 0.99
     gae_lambda: float = 0.95
     clip_range: float = 0.2
@@ -71,7 +72,9 @@ class FinetuneConfig:
     vf_coef: float = 0.5
     ent_coef: float = 0.0
     sampler: str = "speed_lateral"
-    log_std_init: float = -2.0
+    # None: per sampler. "plan": -2 (0.14 m per plan number, about 0.8 m/s on the target
+    # speed); "speed_lateral": -1 (0.37 m/s and 0.37 m), of the same order where it matters
+    log_std_init: float | None = None
     critic_warmup_iters: int = 3
     bc_coef: float = 1.0
     bc_decay_iters: int = 30
@@ -93,8 +96,16 @@ class FinetuneConfig:
                 f"FinetuneConfig: n_steps x n_envs ({self.n_steps * self.n_envs}) must be a multiple "
                 f"of batch_size ({self.batch_size})"
             )
+        if self.sampler not in SAMPLERS:
+            raise ValueError(f"FinetuneConfig.sampler must be one of {SAMPLERS}, got {self.sampler!r}")
         if self.split == "probe" or self.eval_split == "probe":
             raise ValueError("probe seeds are for the insight probes only")
+
+    @property
+    def resolved_log_std_init(self) -> float:
+        if self.log_std_init is not None:
+            return self.log_std_init
+        return {"plan": -2.0, "speed_lateral": -1.0}[self.sampler]
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -145,7 +156,11 @@ class RegularisedPPO(PPO):
         for _ in range(self.n_epochs):
             for batch in self.rollout_buffer.get(self.batch_size):
                 obs = batch.observations
-                values, log_prob, entropy = self.policy.evaluate_actions(obs, batch.actions)  # type: ignore[arg-type]
+                # evaluate_actions, with the actor's mean kept for the regulariser (one forward)
+                mean = self.policy.mean_plan(obs)  # type: ignore[arg-type]
+                dist = self.policy.distribution(mean)
+                log_prob, entropy = dist.log_prob(batch.actions), dist.entropy()
+                values = self.policy.predict_values(obs)  # type: ignore[arg-type]
                 adv = batch.advantages
                 if self.normalize_advantage and len(adv) > 1:
                     adv = (adv - adv.mean()) / (adv.std() + 1e-8)
@@ -158,7 +173,6 @@ class RegularisedPPO(PPO):
                 bc_reg = torch.zeros(())
                 if not frozen:
                     if bc_coef > 0:
-                        mean = self.policy.mean_plan(obs)  # type: ignore[arg-type]
                         bc_reg = (mean - self.policy.reference_plan(obs)).pow(2).mean()  # type: ignore[arg-type]
                     loss = loss + pg_loss + self.ent_coef * entropy_loss + bc_coef * bc_reg
                 self.policy.optimizer.zero_grad()
@@ -328,7 +342,7 @@ def finetune(init: Path, out: Path, cfg: FinetuneConfig, progress_bar: bool = Tr
                 policy_kwargs=PlanTPolicy.kwargs_from_checkpoint(
                     ckpt,
                     sampler=cfg.sampler,
-                    log_std_init=cfg.log_std_init,
+                    log_std_init=cfg.resolved_log_std_init,
                     critic_lr_scale=cfg.critic_lr_scale,
                 ),
                 critic_warmup_iters=cfg.critic_warmup_iters,

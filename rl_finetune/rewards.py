@@ -3,7 +3,8 @@
 Each term has a raw value per decision (with a unit) and a weight; the reward is the sum of
 weight x raw. Terms (raw value):
 
-- ``progress``: route progress this decision, metres (negative if the ego went back);
+- ``progress``: route progress this decision, metres (the events carry the progress so
+  far; the shaper takes the difference);
 - ``collision_vehicle`` / ``collision_pedestrian`` / ``collision_static``: for each new
   collision of that class while the ego moves, ``1 + impact_speed / IMPACT_SCALE`` (a 5 m/s
   impact costs twice a touch); emergency vehicles are vehicles, layout (fences) is static;
@@ -75,10 +76,11 @@ class RewardConfig:
         return cls({**DEFAULT_WEIGHTS, **weights})
 
 
-def raw_terms(events: dict[str, Any], speed_change: float = 0.0) -> dict[str, float]:
-    """Raw value of every term for one decision's ``info["events"]``."""
+def raw_terms(events: dict[str, Any], progress_gain: float, speed_change: float = 0.0) -> dict[str, float]:
+    """Raw value of every term for one decision's ``info["events"]``; ``progress_gain`` is
+    this decision's route progress (the events hold the total so far)."""
     raw = dict.fromkeys(TERMS, 0.0)
-    raw["progress"] = float(events["progress_m"])
+    raw["progress"] = float(progress_gain)
     for c in events["collisions"]:
         if not c["ego_standing"]:
             raw[f"collision_{collision_class(c['other_class'])}"] += 1.0 + c["impact_speed"] / IMPACT_SCALE
@@ -90,9 +92,25 @@ def raw_terms(events: dict[str, Any], speed_change: float = 0.0) -> dict[str, fl
     return raw
 
 
-def weighted_terms(cfg: RewardConfig, events: dict[str, Any], speed_change: float = 0.0) -> dict[str, float]:
-    raw = raw_terms(events, speed_change)
-    return {name: cfg.weights.get(name, 0.0) * value for name, value in raw.items()}
+class RewardShaper:
+    """Weighted terms decision by decision over one episode (it remembers the progress and
+    the target speed of the decision before)."""
+
+    def __init__(self, cfg: RewardConfig | None = None) -> None:
+        self.cfg = cfg or RewardConfig()
+        self.reset()
+
+    def reset(self) -> None:
+        self._progress = 0.0
+        self._speed: float | None = None
+
+    def step(self, events: dict[str, Any], target_speed: float) -> dict[str, float]:
+        gain = float(events["progress_m"]) - self._progress
+        self._progress = float(events["progress_m"])
+        change = 0.0 if self._speed is None else target_speed - self._speed
+        self._speed = target_speed
+        raw = raw_terms(events, gain, change)
+        return {name: self.cfg.weights.get(name, 0.0) * value for name, value in raw.items()}
 
 
 class RewardWrapper(gym.Wrapper):
@@ -101,19 +119,15 @@ class RewardWrapper(gym.Wrapper):
 
     def __init__(self, env: gym.Env, cfg: RewardConfig | None = None) -> None:
         super().__init__(env)
-        self.cfg = cfg or RewardConfig()
-        self._last_speed: float | None = None
+        self.shaper = RewardShaper(cfg)
 
     def reset(self, **kwargs: Any):
-        self._last_speed = None
+        self.shaper.reset()
         return self.env.reset(**kwargs)
 
     def step(self, action: np.ndarray):
         obs, _, terminated, truncated, info = self.env.step(action)
-        speed = Plan.from_action(action).target_speed
-        change = 0.0 if self._last_speed is None else speed - self._last_speed
-        self._last_speed = speed
-        terms = weighted_terms(self.cfg, info["events"], change)
+        terms = self.shaper.step(info["events"], Plan.from_action(action).target_speed)
         info["reward_terms"] = terms
         return obs, float(sum(terms.values())), terminated, truncated, info
 

@@ -98,3 +98,17 @@ def test_a_malformed_scenario_is_one_clear_error(tmp_path: Path, capsys: pytest.
     assert main(["scenarios", "show", str(bad)]) == 2
     err = capsys.readouterr().err
     assert f"{bad}: road.type: must be one of" in err
+
+
+def test_finetune_probe_and_report_refuse_bad_input_clearly(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit, match="unknown FinetuneConfig fields \\['n_env'\\]"):
+        main(["finetune", "--init", str(tmp_path), "--out", str(tmp_path / "o"), "--set", "n_env=3"])
+    assert main(["finetune", "--init", str(tmp_path / "nothing"), "--out", str(tmp_path / "o")]) == 2
+    assert "no PlanT checkpoint" in capsys.readouterr().err
+    assert main(["probe", "obstacle_teleport", "--driver", "expert", "--out", str(tmp_path)]) == 2
+    assert "unknown probe 'obstacle_teleport'" in capsys.readouterr().err
+    assert main(["report", str(tmp_path / "missing"), "--out", str(tmp_path / "r.md")]) == 2
+    assert "no evaluation there" in capsys.readouterr().err
+    assert main(["evaluate", "--driver", "ppo-typo:x", "--out", str(tmp_path / "e")]) == 2

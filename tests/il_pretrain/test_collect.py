@@ -19,7 +19,13 @@ from plantrl.il_pretrain.collect import collect, collect_route, dataset_info, lo
 def test_labels_are_consistent_with_the_driven_trajectory() -> None:
     out = collect_route("pedestrian_crossing", 100000)
     a, s = out["arrays"], out["summary"]
-    assert s["success"] and s["samples"] == len(a["step"]) == s["decisions"] - 8
+    assert s["success"] and s["samples"] == len(a["step"])
+    # the launch from rest is dropped: samples start once the ego is near its target speed,
+    # and every later decision but the last 8 (no full future) is kept
+    first = int(a["step"][0])
+    assert first > 0 and np.array_equal(a["step"], np.arange(first, s["decisions"] - 8))
+    first_speed = np.linalg.norm(a["waypoints"][0, 0]) / 0.25
+    assert first_speed > 0.8 * a["target_speed"][0] > 0
     assert (
         a["objects"].shape[1:] == (40, 6)
         and a["waypoints"].shape[1:] == (8, 2)

@@ -1,4 +1,4 @@
-"""Reward terms on hand-built event sequences."""
+"""Reward terms on hand-built event sequences (progress is cumulative, as the env emits it)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from plantrl.envs.events import Collision, StepEvents
-from plantrl.rl_finetune.rewards import DEFAULT_WEIGHTS, TERMS, RewardConfig, raw_terms, weighted_terms
+from plantrl.rl_finetune.rewards import DEFAULT_WEIGHTS, TERMS, RewardConfig, RewardShaper, raw_terms
 
 
 def _collision(other_class: str, impact: float, standing: bool = False) -> Collision:
@@ -23,15 +23,26 @@ def _collision(other_class: str, impact: float, standing: bool = False) -> Colli
     )
 
 
-def test_a_clean_step_earns_its_progress_only() -> None:
-    ev = StepEvents(progress_m=3.5, driven_m=3.5).to_dict()
-    terms = weighted_terms(RewardConfig(), ev)
-    assert terms["progress"] == pytest.approx(3.5 * DEFAULT_WEIGHTS["progress"])
-    assert all(v == 0 for k, v in terms.items() if k != "progress")
+def _run(cfg: RewardConfig, steps: list[StepEvents], speeds: list[float] | None = None) -> list[dict]:
+    shaper = RewardShaper(cfg)
+    speeds = speeds or [10.0] * len(steps)
+    return [shaper.step(e.to_dict(), v) for e, v in zip(steps, speeds, strict=True)]
+
+
+def test_progress_pays_per_metre_gained_not_per_metre_so_far() -> None:
+    steps = [StepEvents(progress_m=3.5), StepEvents(progress_m=7.0), StepEvents(progress_m=7.0)]
+    terms = _run(RewardConfig(), steps)
+    w = DEFAULT_WEIGHTS["progress"]
+    assert [t["progress"] for t in terms] == pytest.approx([3.5 * w, 3.5 * w, 0.0])
+    assert all(v == 0 for t in terms for k, v in t.items() if k != "progress")
+    shaper = RewardShaper()
+    shaper.step(steps[1].to_dict(), 10.0)
+    shaper.reset()  # a new episode starts from 0 again
+    assert shaper.step(steps[0].to_dict(), 10.0)["progress"] == pytest.approx(3.5 * w)
 
 
 def test_collisions_are_penalised_by_class_and_scaled_with_impact_speed() -> None:
-    ev = StepEvents(
+    events = StepEvents(
         collisions=[
             _collision("vehicle", 5.0),
             _collision("emergency", 0.0),  # an emergency vehicle is a vehicle
@@ -39,39 +50,40 @@ def test_collisions_are_penalised_by_class_and_scaled_with_impact_speed() -> Non
             _collision("pedestrian", 2.5),
             _collision("vehicle", 9.0, standing=True),  # hit while standing: not the ego's doing
         ]
-    ).to_dict()
-    raw = raw_terms(ev)
+    )
+    raw = raw_terms(events.to_dict(), 0.0)
     assert raw["collision_vehicle"] == pytest.approx((1 + 5 / 5) + 1.0)
     assert raw["collision_static"] == pytest.approx(1 + 10 / 5)
     assert raw["collision_pedestrian"] == pytest.approx(1 + 2.5 / 5)
-    w = weighted_terms(RewardConfig(), ev)
+    (w,) = _run(RewardConfig(), [events])
     assert w["collision_pedestrian"] < 0 and w["collision_vehicle"] < 0 and w["collision_static"] < 0
 
 
 def test_driving_on_after_a_crash_costs_more_than_it_earns_and_stopping_costs_nothing() -> None:
-    cfg = RewardConfig()
     episode = [
         StepEvents(progress_m=3.0, collisions=[_collision("vehicle", 4.0)], post_crash_driving_m=2.0),
-        StepEvents(progress_m=3.0, post_crash_driving_m=3.0),  # still rolling on
-        StepEvents(progress_m=0.0, post_crash_driving_m=0.0),  # stopped
+        StepEvents(progress_m=6.0, post_crash_driving_m=3.0),  # still rolling on
+        StepEvents(progress_m=6.0, post_crash_driving_m=0.0),  # stopped
     ]
-    per_step = [weighted_terms(cfg, e.to_dict()) for e in episode]
+    per_step = _run(RewardConfig(), episode)
     assert per_step[1]["post_crash"] == pytest.approx(-0.1 * 3.0)
     assert sum(per_step[1].values()) < 0  # rolling on after the crash does not pay
     assert sum(per_step[2].values()) == 0
 
 
-def test_rule_and_route_terms_count_their_events() -> None:
+def test_rule_route_and_comfort_terms_count_their_events() -> None:
     ev = StepEvents(
         red_lights=[{"t": 1, "line": 0}],
         stop_signs=[{"t": 1, "line": 1}, {"t": 2, "line": 2}],
         off_route_m=4.0,
-    ).to_dict()
-    raw = raw_terms(ev, speed_change=-2.0)
+    )
+    raw = raw_terms(ev.to_dict(), 0.0, speed_change=-2.0)
     assert (raw["red_light"], raw["stop_sign"], raw["off_route"], raw["comfort"]) == (1, 2, 4.0, 2.0)
-    assert weighted_terms(RewardConfig(), ev, -2.0)["comfort"] == 0  # comfort is off by default
-    assert weighted_terms(RewardConfig.with_weights(comfort=-0.5), ev, -2.0)["comfort"] == -1.0
     assert set(raw) == set(TERMS)
+    off = _run(RewardConfig(), [ev, ev], speeds=[10.0, 8.0])
+    assert off[1]["comfort"] == 0  # comfort is off by default
+    on = _run(RewardConfig.with_weights(comfort=-0.5), [ev, ev], speeds=[10.0, 8.0])
+    assert on[0]["comfort"] == 0 and on[1]["comfort"] == -1.0  # |8 - 10| x -0.5
 
 
 def test_unknown_or_non_finite_weights_raise() -> None:
