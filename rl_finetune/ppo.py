@@ -66,18 +66,21 @@ class FinetuneConfig:
     gamma: float = 0.99
     gae_lambda: float = 0.95
     clip_range: float = 0.2
-    lr: float = 3e-5  # the actor's; linearly to 0 over the run
+    # the actor's, linearly to 0 over the run. 3e-5 gave first updates with approx_kl 0.5 and
+    # a falling eval DS (docs/ppo.md); 1e-5 with target_kl keeps the steps small
+    lr: float = 1e-5
     critic_lr_scale: float = 10.0
     max_grad_norm: float = 0.5
     vf_coef: float = 0.5
     ent_coef: float = 0.0
+    target_kl: float | None = 0.02  # SB3's early stop of an update (None: off)
     sampler: str = "speed_lateral"
     # None: per sampler. "plan": -2 (0.14 m per plan number, about 0.8 m/s on the target
     # speed); "speed_lateral": -1 (0.37 m/s and 0.37 m), of the same order where it matters
     log_std_init: float | None = None
-    critic_warmup_iters: int = 3
+    critic_warmup_iters: int = 5
     bc_coef: float = 1.0
-    bc_decay_iters: int = 30
+    bc_decay_iters: int = 60
     eval_every: int = 5  # iterations; 0: never
     eval_routes: int = 22  # the first routes of the eval split (2 per short family)
     eval_workers: int = 2
@@ -153,7 +156,10 @@ class RegularisedPPO(PPO):
         logs: dict[str, list[float]] = {
             k: [] for k in ("pg", "value", "entropy", "kl", "clip", "bc_reg", "loss")
         }
+        stop = False  # SB3's target_kl rule: no more actor steps once the policy moved too far
         for _ in range(self.n_epochs):
+            if stop:
+                break
             for batch in self.rollout_buffer.get(self.batch_size):
                 obs = batch.observations
                 # evaluate_actions, with the actor's mean kept for the regulariser (one forward)
@@ -171,6 +177,11 @@ class RegularisedPPO(PPO):
                 entropy_loss = -entropy.mean()
                 loss = self.vf_coef * value_loss
                 bc_reg = torch.zeros(())
+                with torch.no_grad():
+                    kl = float(((ratio - 1) - log_ratio).mean())
+                if self.target_kl is not None and kl > 1.5 * self.target_kl and not frozen:
+                    stop = True
+                    break
                 if not frozen:
                     if bc_coef > 0:
                         bc_reg = (mean - self.policy.reference_plan(obs)).pow(2).mean()  # type: ignore[arg-type]
@@ -179,9 +190,8 @@ class RegularisedPPO(PPO):
                 loss.backward()
                 torch.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
                 self.policy.optimizer.step()
-                with torch.no_grad():
-                    logs["kl"].append(float(((ratio - 1) - log_ratio).mean()))
-                    logs["clip"].append(float(((ratio - 1).abs() > clip).float().mean()))
+                logs["kl"].append(kl)
+                logs["clip"].append(float(((ratio - 1).abs() > clip).float().mean()))
                 for key, value in (
                     ("pg", pg_loss),
                     ("value", value_loss),
@@ -196,6 +206,9 @@ class RegularisedPPO(PPO):
             self.rollout_buffer.values.flatten(), self.rollout_buffer.returns.flatten()
         )
         record = self.logger.record
+        record("train/early_stopped", float(stop))
+        if not logs["pg"]:  # stopped before the first step
+            return
         record("train/policy_gradient_loss", float(np.mean(logs["pg"])))
         record("train/value_loss", float(np.mean(logs["value"])))
         record("train/entropy_loss", float(np.mean(logs["entropy"])))
@@ -338,6 +351,7 @@ def finetune(init: Path, out: Path, cfg: FinetuneConfig, progress_bar: bool = Tr
                 ent_coef=cfg.ent_coef,
                 vf_coef=cfg.vf_coef,
                 max_grad_norm=cfg.max_grad_norm,
+                target_kl=cfg.target_kl,
                 tensorboard_log=str(out / "tb"),
                 policy_kwargs=PlanTPolicy.kwargs_from_checkpoint(
                     ckpt,
