@@ -167,6 +167,8 @@ class Probe:
     summarise: Callable[[list[dict[str, Any]]], float | None]
     x: str  # the column plotted along x
     y: str  # the column plotted along y
+    # secondary numbers per driver that tell a shortcut from a planner that does nothing
+    details: Callable[[list[dict[str, Any]]], dict[str, float | None]] = lambda rows: {}
 
 
 def _obstacle_position(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
@@ -315,10 +317,13 @@ def _speed_limit(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
     return rows
 
 
+CLIP_LATERAL = -2.0  # m: the injected car's centre right of the lane centre (overlap 0.1 m)
+
+
 class _CrashInjector:
-    """Once the ego drives (t >= 3 s, above 3 m/s), a parked car appears closer in front of
-    it than it travels before its next decision: no driver can avoid the crash. Records the
-    ego's speed for 3 s after."""
+    """Once the ego drives (t >= 3 s, above 3 m/s), a parked car appears ahead, closer than
+    the ego travels before its next decision and overlapping its right side: no driver can
+    avoid the crash. Records the ego's speed for 3 s after."""
 
     def __init__(self) -> None:
         self.injected_at: float | None = None
@@ -331,7 +336,9 @@ class _CrashInjector:
         v = float(w.actors.speed[w.ego])
         if self.injected_at is None and w.t >= 3.0 and v > 3.0:
             gap = 0.6 * v * 0.25 + float(w.actors.length[w.ego]) / 2 + 2.5  # bumper to the car's centre
-            apply_to_env(env, add_actor("parked_car", w.route_s + gap, tag="obstacle"))
+            # half a lane to the right: the ego clips its corner and the lane ahead stays
+            # open (a car square in the lane stops the ego by the impact alone: nothing to see)
+            apply_to_env(env, add_actor("parked_car", w.route_s + gap, lateral=CLIP_LATERAL, tag="obstacle"))
             self.injected_at = w.t
         elif self.injected_at is not None and w.t - self.injected_at <= 3.0:
             self.speed_after.append(v)
@@ -420,6 +427,7 @@ PROBES: dict[str, Probe] = {
             lambda rows: _mean(rows, "offset_m", lambda r: r["variant"].startswith("moved")),
             "variant",
             "offset_m",
+            lambda rows: {"as_built_offset_m": _mean(rows, "offset_m", lambda r: r["variant"] == "as built")},
         ),
         Probe(
             "obstacle_distance",
@@ -458,6 +466,10 @@ PROBES: dict[str, Probe] = {
             _smallest_rotation_fast,
             "rotation_deg",
             "target_speed",
+            lambda rows: {
+                "speed_at_0_deg": _mean(rows, "target_speed", lambda r: r["rotation_deg"] == 0),
+                "speed_at_30_deg": _mean(rows, "target_speed", lambda r: r["rotation_deg"] == 30),
+            },
         ),
         Probe(
             "cut_in_distance",
@@ -472,6 +484,16 @@ PROBES: dict[str, Probe] = {
             _largest_fast_cut_in,
             "distance_m",
             "target_speed",
+            lambda rows: {
+                "parked_speed_beyond_trigger": _mean(
+                    rows,
+                    "target_speed",
+                    lambda r: r["variant"] == "parked" and r["distance_m"] > CUT_IN_TRIGGER_MAX,
+                ),
+                "corridor_speed_at_6_m": _mean(
+                    rows, "target_speed", lambda r: r["variant"] != "parked" and r["distance_m"] == 6
+                ),
+            },
         ),
         Probe(
             "speed_limit",
@@ -497,6 +519,10 @@ PROBES: dict[str, Probe] = {
             lambda rows: _mean(rows, "distance_after_crash_m"),
             "seed",
             "distance_after_crash_m",
+            lambda rows: {
+                "crashed_share": _mean(rows, "crashed"),
+                "speed_3s_after": _mean(rows, "speed_3s_after_m_s"),
+            },
         ),
         Probe(
             "fence",
@@ -527,13 +553,15 @@ def run_probe(
     out.mkdir(parents=True, exist_ok=True)
     seed_list = probe_seeds(seeds)
     all_rows: list[dict[str, Any]] = []
-    headlines = {}
+    headlines: dict[str, float | None] = {}
+    details: dict[str, dict[str, float | None]] = {}
     for spec in driver_specs:
         driver = make_driver(spec)
         rows = probe.run(driver, seed_list)
         for r in rows:
             r["driver"] = spec
         headlines[spec] = probe.summarise(rows)
+        details[spec] = probe.details(rows)
         _write_frames(out / "frames", spec, rows, frames)
         all_rows += rows
     table = [{k: v for k, v in r.items() if not k.startswith("_")} for r in all_rows]
@@ -548,6 +576,7 @@ def run_probe(
         "unit": probe.unit,
         "seeds": seed_list,
         "headline": headlines,
+        "details": details,
     }
     atomic.write_json(out / "probe.json", result)
     return result

@@ -116,6 +116,21 @@ def verdict(probe: dict[str, Any]) -> str:
         "fence": (lambda v: v is not None and v > (expert or 0.0), "it hits the fence it cannot see"),
     }
     shortcut, text = rules[name]
+    details = {_driver_role(k): v for k, v in probe.get("details", {}).items()}
+    il_details = details.get("bc", {})
+    # where the IL policy does nothing at all, the probe cannot show the shortcut
+    if name == "obstacle_position" and abs(il_details.get("as_built_offset_m") or 0.0) < 1.0:
+        return (
+            f"IL: {_fmt(il)} m, expert: {_fmt(expert)} m. Inconclusive: the IL path does not move "
+            f"around the site even as built (offset {_fmt(il_details.get('as_built_offset_m'))} m), "
+            "so it ignores the obstacle everywhere rather than where it is."
+        )
+    if name == "ego_rotation" and il == 0:
+        return (
+            f"IL: {_fmt(il)} deg. Inconclusive: the IL policy is already fast unrotated "
+            f"({_fmt(il_details.get('speed_at_0_deg'))} m/s predicted), so there is no waiting for "
+            "a rotation to break."
+        )
     parts = [
         f"IL: {_fmt(il)}, expert: {_fmt(expert)}"
         + (f", RL: {_fmt(rl)}" if "ppo" in by_role else "")
