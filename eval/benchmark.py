@@ -51,7 +51,7 @@ def _worker(job: tuple[str, str, int]) -> dict[str, Any]:
     return run_route(*job)
 
 
-def _read_routes(path: Path) -> list[dict[str, Any]]:
+def read_routes(path: Path) -> list[dict[str, Any]]:
     if not path.exists():
         return []
     out = []
@@ -75,7 +75,7 @@ def evaluate(
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     routes_path = out_dir / "routes.jsonl"
-    done = {(r["scenario"], r["seed"]): r for r in _read_routes(routes_path)}
+    done = {(r["scenario"], r["seed"]): r for r in read_routes(routes_path)}
     # rewrite the file without a torn tail before appending to it
     atomic.write_text(routes_path, "".join(json.dumps(r) + "\n" for r in done.values()))
     todo = [(driver_spec, s, seed) for s, seed in pairs if (s, seed) not in done]
@@ -133,7 +133,7 @@ def compare(a_dir: Path, b_dir: Path, samples: int = 10_000) -> dict[str, Any]:
         path = Path(d) / "routes.jsonl"
         if not path.exists():
             raise FileNotFoundError(f"{path}: no results there (run plantrl evaluate --out {d} first)")
-        runs.append({(r["scenario"], r["seed"]): float(r["ds"]) for r in _read_routes(path)})
+        runs.append({(r["scenario"], r["seed"]): float(r["ds"]) for r in read_routes(path)})
     result = paired_bootstrap(runs[0], runs[1], samples=samples)
     result.update({"a": str(a_dir), "b": str(b_dir)})
     return result

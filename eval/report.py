@@ -21,7 +21,8 @@ from pathlib import Path
 from typing import Any
 
 from plantrl import atomic
-from plantrl.eval.benchmark import compare
+from plantrl.eval.benchmark import read_routes
+from plantrl.eval.metrics import paired_bootstrap
 
 REFERENCE = ("expert", "lane-follower")
 
@@ -34,47 +35,69 @@ def _fmt(v: Any, digits: int = 2) -> str:
     return str(v)
 
 
+TABLE_HEAD = (
+    "| driver | routes | DS | RC | IS | NDS | SR % | coll/km veh | ped | static | post-crash m "
+    "| DS - {base} [95 % CI] |",
+    "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+)
+
+
+def _row(name: str, s: dict[str, Any], paired: str) -> str:
+    c = s["collisions_per_km"]
+    return (
+        f"| {name} | {s['routes']} | {s['ds']:.1f} | {s['rc']:.1f} | {s['is']:.3f} | {s['nds']:.1f} | "
+        f"{s['success_rate']:.1f} | {c['vehicle']:.2f} | {c['pedestrian']:.2f} | {c['static']:.2f} | "
+        f"{s['post_crash_m']:.2f} | {paired} |"
+    )
+
+
+def _paired(a: dict[tuple[str, int], float], b: dict[tuple[str, int], float]) -> str:
+    if len(set(a) & set(b)) < 2:
+        return "-"
+    p = paired_bootstrap(a, b)
+    return f"{p['mean_diff']:+.1f} [{p['ci_low']:+.1f}, {p['ci_high']:+.1f}] ({p['pairs']} routes)"
+
+
 def suite_section(eval_dirs: list[Path], baseline: str | None) -> list[str]:
-    summaries = {}
+    """The suite table per driver, then one per family, each with paired DS intervals."""
+    summaries, route_ds = {}, {}
     for d in eval_dirs:
         path = Path(d) / "summary.json"
         if not path.exists():
             raise FileNotFoundError(f"{path}: no evaluation there (run plantrl evaluate --out {d})")
-        summaries[Path(d).name] = (Path(d), json.loads(path.read_text()))
+        name = Path(d).name
+        summaries[name] = json.loads(path.read_text())
+        route_ds[name] = {(r["scenario"], r["seed"]): r for r in read_routes(Path(d) / "routes.jsonl")}
     names = list(summaries)
     base = baseline or ("bc" if "bc" in names else names[0])
     if base not in names:
         raise ValueError(f"--baseline {base!r} is none of {names}")
-    any_summary = next(iter(summaries.values()))[1]
-    lines = [
-        f"## Closed loop: {any_summary.get('suite', '?')}/{any_summary.get('split', '?')}",
-        "",
-        "| driver | routes | DS | RC | IS | NDS | SR % | coll/km veh | ped | static | post-crash m | "
-        f"DS - {base} [95 % CI] |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
-    ]
-    for name, (d, s) in summaries.items():
-        c = s["collisions_per_km"]
-        if name == base:
-            paired = "baseline"
-        else:
-            p = compare(d, summaries[base][0])
-            paired = f"{p['mean_diff']:+.1f} [{p['ci_low']:+.1f}, {p['ci_high']:+.1f}] ({p['pairs']} routes)"
-        lines.append(
-            f"| {name} | {s['routes']} | {s['ds']:.1f} | {s['rc']:.1f} | {s['is']:.3f} | {s['nds']:.1f} | "
-            f"{s['success_rate']:.1f} | {c['vehicle']:.2f} | {c['pedestrian']:.2f} | {c['static']:.2f} | "
-            f"{s['post_crash_m']:.2f} | {paired} |"
-        )
-    families = sorted({f for _, s in summaries.values() for f in s["per_family"]})
+
+    def ds_of(name: str, family: str | None = None) -> dict[tuple[str, int], float]:
+        return {k: float(r["ds"]) for k, r in route_ds[name].items() if family in (None, r["family"])}
+
+    first = next(iter(summaries.values()))
+    lines = [f"## Closed loop: {first.get('suite', '?')}/{first.get('split', '?')}", ""]
+    lines += [TABLE_HEAD[0].format(base=base), TABLE_HEAD[1]]
+    for name, s in summaries.items():
+        lines.append(_row(name, s, "baseline" if name == base else _paired(ds_of(name), ds_of(base))))
+    families = sorted({f for s in summaries.values() for f in s["per_family"]})
     lines += ["", "DS per family:", "", "| family | " + " | ".join(names) + " |"]
     lines.append("| --- |" + " --- |" * len(names))
     for f in families:
         cells = [
-            _fmt(s["per_family"].get(f, {}).get("ds"), 1) if f in s["per_family"] else "-"
-            for _, s in summaries.values()
+            _fmt(s["per_family"][f]["ds"], 1) if f in s["per_family"] else "-" for s in summaries.values()
         ]
         lines.append(f"| {f} | " + " | ".join(cells) + " |")
-    return lines + [""]
+    lines += ["", "### Per family", ""]
+    for f in families:
+        lines += [f"**{f}**", "", TABLE_HEAD[0].format(base=base), TABLE_HEAD[1]]
+        for name, s in summaries.items():
+            if f in s["per_family"]:
+                paired = "baseline" if name == base else _paired(ds_of(name, f), ds_of(base, f))
+                lines.append(_row(name, s["per_family"][f], paired))
+        lines.append("")
+    return lines
 
 
 def _driver_role(spec: str) -> str:
