@@ -274,8 +274,11 @@ class SaveAndEvaluate(BaseCallback):
                 **{k: summary[k] for k in ("ds", "rc", "success_rate", "post_crash_m")},
                 "collisions_per_km": summary["collisions_per_km"]["all"],
             }
-            with open(self.out / "eval_history.jsonl", "a") as f:
-                f.write(json.dumps(row) + "\n")
+            history = self.out / "eval_history.jsonl"
+            done = history.read_text().splitlines() if history.exists() else []
+            if not any(json.loads(line)["iteration"] == it for line in done):  # a resume redoes it
+                with open(history, "a") as f:
+                    f.write(json.dumps(row) + "\n")
 
 
 def export(policy: PlanTPolicy, path: Path, meta: dict[str, Any]) -> Path:
@@ -294,7 +297,7 @@ def evaluate_policy_file(
     ckpt = out / "checkpoints" / f"iter_{iteration:04d}.pt"
     ckpt.parent.mkdir(parents=True, exist_ok=True)
     atomic.write_bytes(ckpt, (out / "model.pt").read_bytes())
-    return evaluate(f"bc:{ckpt}", suite, split, out / "eval" / f"iter_{iteration:04d}", workers, routes)
+    return evaluate(f"ppo:{ckpt}", suite, split, out / "eval" / f"iter_{iteration:04d}", workers, routes)
 
 
 # ---------------------------------------------------------------------------- entry
