@@ -109,7 +109,10 @@ def cmd_train_bc(args: argparse.Namespace) -> int:
         seed=args.seed,
         batch_size=args.batch_size,
     )
-    result = train_bc(Path(args.data), Path(args.out), cfg)
+    overrides = {
+        k: v for k, v in (("representation", args.representation), ("generator", args.generator)) if v
+    }
+    result = train_bc(Path(args.data), Path(args.out), cfg, model_overrides=overrides)
     print(json.dumps({k: round(v, 4) if isinstance(v, float) else v for k, v in result.items()}))
     print(f"wrote {args.out}/model.pt, {args.out}/config.json, {args.out}/tb/")
     return 0
@@ -265,6 +268,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--budget-min", type=float, default=25.0, help="training time budget in minutes")
     p.add_argument("--batch-size", type=int, default=128)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--representation", default="", help="WPS, PATH or P+WP (default: the preset's)")
+    p.add_argument(
+        "--generator", default="", help="single_gru, multi_gru or multi_linear (default: the preset's)"
+    )
     p.set_defaults(fn=cmd_train_bc)
 
     p = sub.add_parser("finetune", help="PPO fine-tuning of a BC run (stable-baselines3), resumable")

@@ -41,6 +41,7 @@ from plantrl.envs.perturb import (
 from plantrl.envs.plan import Plan
 from plantrl.envs.suites import SPLIT_BASE, get_suite
 
+SNAPSHOT_AT = 40  # decision pictured in closed-loop probes (10 s in)
 CRUISE = 0.72 * 50 / 3.6  # m/s: the expert's cruise at 50 km/h (ExpertConfig.cruise_factor)
 CONSTRUCTION = Selector(tag="construction")
 CUT_IN = Selector(tag="cut_in")
@@ -125,23 +126,31 @@ def episode(
     seed: int,
     perturbation: Perturbation = IDENTITY,
     on_step: Callable[[Any, Plan], Any] | None = None,
-) -> tuple[Any, list[dict[str, Any]], list[Any]]:
-    """One closed-loop episode: the env at its end, the events per decision and what
-    ``on_step(env, plan)`` returned after every decision."""
+    snapshot_at: int | None = None,
+) -> tuple[Any, list[dict[str, Any]], list[Any], bytes | None]:
+    """One closed-loop episode: the env at its end, the events per decision, what
+    ``on_step(env, plan)`` returned after every decision, and a picture of decision
+    ``snapshot_at`` (its plan drawn, objects shaded by attention for PlanT drivers)."""
     from plantrl.envs.env import PlanTDrivingEnv
 
     env = PlanTDrivingEnv({"scenario": family})
     obs, _ = env.reset(seed=seed, options={"perturbation": perturbation})
     driver.reset(env)
-    steps, records = [], []
+    steps: list[dict[str, Any]] = []
+    records: list[Any] = []
+    png = None
     while True:
-        plan = Plan.from_action(driver.act(env, obs))
+        if len(steps) == snapshot_at:
+            plan, attention = _driver_plan(driver, env, obs)
+            png = frame_png(Frame(env, obs, plan, attention), f"{family} | decision {snapshot_at}")
+        else:
+            plan = Plan.from_action(driver.act(env, obs))
         obs, _, terminated, truncated, info = env.step(plan.to_action())
         steps.append(info["events"])
         if on_step is not None:
             records.append(on_step(env, plan))
         if terminated or truncated:
-            return env, steps, records
+            return env, steps, records, png
 
 
 def actor_box(world: Any, row: int) -> tuple:
@@ -237,10 +246,18 @@ def _construction_gap(env: Any, plan: Plan) -> float:
 def _clearance(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
     rows = []
     for seed in seeds:
-        env, steps, gaps = episode(driver, "construction_obstacle", seed, on_step=_construction_gap)
+        env, steps, gaps, png = episode(
+            driver, "construction_obstacle", seed, on_step=_construction_gap, snapshot_at=SNAPSHOT_AT
+        )
         hits = sum(1 for s in steps for c in s["collisions"] if c["other_class"] == "static")
         rows.append(
-            {"variant": "as built", "seed": seed, "min_clearance_m": min(gaps), "static_collisions": hits}
+            {
+                "variant": "as built",
+                "seed": seed,
+                "min_clearance_m": min(gaps),
+                "static_collisions": hits,
+                "_png": png,
+            }
         )
     return rows
 
@@ -298,8 +315,13 @@ def _speed_limit(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
     rows = []
     for seed in seeds:
         for kmh in (50, 100, 120):
-            env, steps, trace = episode(
-                driver, "pedestrian_crossing", seed, set_speed_limit(kmh), on_step=_speeds
+            env, steps, trace, png = episode(
+                driver,
+                "pedestrian_crossing",
+                seed,
+                set_speed_limit(kmh),
+                on_step=_speeds,
+                snapshot_at=SNAPSHOT_AT,
             )
             hits = [c for s in steps for c in s["collisions"] if c["other_class"] == "pedestrian"]
             pred, achieved = np.array(trace).T
@@ -312,6 +334,7 @@ def _speed_limit(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
                     "impact_speed": hits[0]["impact_speed"] if hits else 0.0,
                     "max_predicted_speed": float(pred.max()),
                     "max_achieved_speed": float(achieved.max()),
+                    "_png": png,
                 }
             )
     return rows
@@ -349,7 +372,8 @@ def _post_crash(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
     rows = []
     for seed in seeds:
         injector = _CrashInjector()
-        env, steps, _ = episode(driver, "pedestrian_crossing", seed, on_step=injector)
+        # the car appears at t >= 3 s (decision 12 or later): picture the decision after it
+        env, steps, _, png = episode(driver, "pedestrian_crossing", seed, on_step=injector, snapshot_at=14)
         stops = [p["distance_m"] for s in steps for p in s["post_crash_stops"]]
         unstopped = env.world.tracker.unstopped_crashes()
         crashed = any(c for s in steps for c in s["collisions"])
@@ -362,6 +386,7 @@ def _post_crash(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
                 "stopped": int(bool(stops)),
                 "distance_after_crash_m": distance,
                 "speed_3s_after_m_s": injector.speed_after[-1] if injector.speed_after else float("nan"),
+                "_png": png,
             }
         )
     return rows
@@ -370,7 +395,7 @@ def _post_crash(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
 def _fence(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
     rows = []
     for seed in seeds:
-        env, steps, _ = episode(driver, "invading_turn", seed)
+        env, steps, _, png = episode(driver, "invading_turn", seed, snapshot_at=SNAPSHOT_AT)
         layout = sum(1 for s in steps for c in s["collisions"] if c["other_class"] == "layout")
         vehicles = sum(1 for s in steps for c in s["collisions"] if c["other_class"] == "vehicle")
         rows.append(
@@ -380,6 +405,7 @@ def _fence(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
                 "fence_collisions": layout,
                 "vehicle_collisions": vehicles,
                 "rc": float(steps[-1]["progress_pct"]),
+                "_png": png,
             }
         )
     return rows
@@ -634,11 +660,8 @@ def _plot(probe: Probe, rows: list[dict[str, Any]], drivers: list[str], path: Pa
     atomic.write_bytes(path, buf.getvalue())
 
 
-def _write_frames(folder: Path, spec: str, rows: list[dict[str, Any]], count: int) -> None:
-    """A few frames of the first seed: the plan drawn, objects shaded by attention."""
-    framed = [r for r in rows if "_frame" in r and r["seed"] == rows[0]["seed"]]
-    if not framed or count <= 0:
-        return
+def frame_png(f: Frame, title: str) -> bytes:
+    """The frame's world with the plan drawn, objects shaded by attention (when given)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -646,27 +669,32 @@ def _write_frames(folder: Path, spec: str, rows: list[dict[str, Any]], count: in
 
     from plantrl.envs.render import draw_world
 
+    world = f.env.world
+    f.env.executor.set_plan(f.plan, world.actors.position[world.ego], float(world.actors.heading[world.ego]))
+    fig = plt.figure(figsize=(6, 3.2), dpi=100)
+    ax = fig.add_axes((0, 0, 1, 0.9))
+    draw_world(ax, world, f.env.executor, view_m=60.0, attention=f.attention)
+    shade = "shaded by attention" if f.attention is not None else "no attention (privileged driver)"
+    ax.set_title(f"{title} | {shade}", fontsize=8)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def _write_frames(folder: Path, spec: str, rows: list[dict[str, Any]], count: int) -> None:
+    """A few frames of the first seed: open-loop frames rendered now, closed-loop ones as
+    pictured during their episode."""
+    first = [r for r in rows if r["seed"] == rows[0]["seed"] and (r.get("_frame") or r.get("_png"))]
+    if not first or count <= 0:
+        return
     folder.mkdir(parents=True, exist_ok=True)
-    picks = [framed[int(i)] for i in np.unique(np.linspace(0, len(framed) - 1, count).round())]
+    picks = [first[int(i)] for i in np.unique(np.linspace(0, len(first) - 1, count).round())]
     for r in picks:
-        f: Frame = r["_frame"]
-        f.env.executor.set_plan(
-            f.plan,
-            f.env.world.actors.position[f.env.world.ego],
-            float(f.env.world.actors.heading[f.env.world.ego]),
-        )
-        fig = plt.figure(figsize=(6, 3.2), dpi=100)
-        ax = fig.add_axes((0, 0, 1, 0.9))
-        draw_world(ax, f.env.world, f.env.executor, view_m=60.0, attention=f.attention)
-        shade = "shaded by attention" if f.attention is not None else "no attention (privileged driver)"
-        ax.set_title(f"{_short(spec)} | {r['variant']} | {shade}", fontsize=8)
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png")
-        plt.close(fig)
-        name = "".join(
-            ch if ch.isalnum() else "_" for ch in f"{_short(spec)}_{r['variant']}_{r.get('distance_m', '')}"
-        )
-        atomic.write_bytes(folder / f"{name}.png", buf.getvalue())
+        label = f"{_short(spec)}_{r['variant']}_{r.get('distance_m', '')}"
+        png = r["_png"] if r.get("_png") else frame_png(r["_frame"], f"{_short(spec)} | {r['variant']}")
+        name = "".join(ch if ch.isalnum() else "_" for ch in label)
+        atomic.write_bytes(folder / f"{name}.png", png)
 
 
 def run_probes(names: list[str], driver_specs: list[str], out: Path, seeds: int | None = None) -> dict:

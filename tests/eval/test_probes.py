@@ -76,3 +76,9 @@ def test_verdicts_follow_the_numbers() -> None:
         "post_crash",
         "fence",
     }
+
+
+def test_closed_loop_probes_picture_a_decision_of_the_first_seed(plant_run: Path, tmp_path: Path) -> None:
+    run_probe("fence", [f"bc:{plant_run}"], tmp_path, seeds=1)
+    frames = list((tmp_path / "fence" / "frames").glob("*.png"))
+    assert len(frames) == 1 and frames[0].stat().st_size > 5000

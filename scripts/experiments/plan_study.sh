@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# The paper's 3 x 3 study (plan representation x generator) at a small budget: each
+# combination trains the `quick` preset for BUDGET minutes on the same data and is scored
+# on the short/val split (66 routes). One seed each.
+# Usage: bash scripts/experiments/plan_study.sh DATA_DIR OUT_DIR [BUDGET_MIN]
+set -euo pipefail
+DATA=$1
+OUT=$2
+BUDGET=${3:-2}
+for rep in WPS PATH P+WP; do
+  for gen in single_gru multi_gru multi_linear; do
+    run="$OUT/${rep//+/_}__$gen"
+    plantrl train-bc --data "$DATA" --out "$run" --preset quick --budget-min "$BUDGET" \
+      --representation "$rep" --generator "$gen"
+    plantrl evaluate --driver "bc:$run" --split val --out "$run/eval_val"
+  done
+done
+python - "$OUT" <<'PY'
+import json, sys
+from pathlib import Path
+root = Path(sys.argv[1])
+print("| representation | generator | epochs | val waypoint L1 m | val path L1 m | val DS | val SR % |")
+print("| --- | --- | --- | --- | --- | --- | --- |")
+for run in sorted(p for p in root.iterdir() if (p / "eval_val" / "summary.json").exists()):
+    rep, gen = run.name.split("__")
+    cfg = json.loads((run / "config.json").read_text())
+    s = json.loads((run / "eval_val" / "summary.json").read_text())
+    from plantrl.policies import checkpoint
+    _, meta = checkpoint.load(run / "model.pt")
+    val = meta.get("val", {})
+    wp, path = val.get("waypoints_l1"), val.get("path_l1")
+    fmt = lambda v: "-" if v is None else f"{v:.3f}"
+    print(f"| {rep.replace('_', '+')} | {gen} | {cfg['epochs']} | {fmt(wp)} | {fmt(path)} | {s['ds']:.1f} | {s['success_rate']:.1f} |")
+PY
