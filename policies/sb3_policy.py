@@ -140,7 +140,6 @@ class PlanTPolicy(ActorCriticPolicy):
         bc_state: dict[str, torch.Tensor] | None = None,
         sampler: str = "speed_lateral",
         log_std_init: float = -2.0,
-        critic_lr_scale: float = 10.0,
         **kwargs: Any,
     ) -> None:
         if sampler not in SAMPLERS:
@@ -151,7 +150,6 @@ class PlanTPolicy(ActorCriticPolicy):
             raise ValueError("PlanTPolicy needs the PlanT env's Dict observation space")
         self.plant_config = dict(plant_config)
         self.sampler = sampler
-        self.critic_lr_scale = critic_lr_scale
         self._bc_state = bc_state
         self._privileged = set(PRIVILEGED_KEYS) <= set(observation_space.spaces)
         kwargs.pop("ortho_init", None)
@@ -208,7 +206,6 @@ class PlanTPolicy(ActorCriticPolicy):
             bc_state=None,
             sampler=self.sampler,
             log_std_init=self.log_std_init,
-            critic_lr_scale=self.critic_lr_scale,
         )
         return data
 

@@ -360,7 +360,6 @@ def finetune(init: Path, out: Path, cfg: FinetuneConfig, progress_bar: bool = Tr
                     ckpt,
                     sampler=cfg.sampler,
                     log_std_init=cfg.resolved_log_std_init,
-                    critic_lr_scale=cfg.critic_lr_scale,
                 ),
                 critic_warmup_iters=cfg.critic_warmup_iters,
                 bc_coef=cfg.bc_coef,
