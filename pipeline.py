@@ -30,7 +30,7 @@ class PipelinePreset:
 
 
 PIPELINE_PRESETS = {
-    # stage budgets on 2 cores: about 1 + 4 + 9 + 6 + 2 minutes
+    # 9 min 1 s on 2 cores for scripts/main.sh from a fresh clone, setup included (README)
     "quick": PipelinePreset(
         collect_routes=220,
         bc_preset="quick",
