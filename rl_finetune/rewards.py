@@ -20,7 +20,6 @@ Weights are negative for penalties. An unknown term name raises.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -130,7 +129,3 @@ class RewardWrapper(gym.Wrapper):
         terms = self.shaper.step(info["events"], Plan.from_action(action).target_speed)
         info["reward_terms"] = terms
         return obs, float(sum(terms.values())), terminated, truncated, info
-
-
-def config_dict(cfg: RewardConfig) -> dict[str, Any]:
-    return dataclasses.asdict(cfg)

@@ -9,20 +9,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import torch
 
 from plantrl.eval.probes import PROBES, box_gap, path_y_at, run_probe
 from plantrl.eval.report import verdict
-from plantrl.policies import checkpoint
-from plantrl.policies.plant import PlanT, preset
-
-
-@pytest.fixture(scope="module")
-def plant_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    torch.manual_seed(0)
-    run = tmp_path_factory.mktemp("bc")
-    checkpoint.save(run / "model.pt", PlanT(preset("tiny")))
-    return run
 
 
 def test_geometry_helpers() -> None:
@@ -38,12 +27,12 @@ def test_geometry_helpers() -> None:
 
 @pytest.mark.parametrize("name", ["obstacle_position", "post_crash"])
 def test_a_probe_writes_its_outputs_and_the_expert_behaves(
-    name: str, plant_run: Path, tmp_path: Path
+    name: str, tiny_plant_run: Path, tmp_path: Path
 ) -> None:
-    result = run_probe(name, ["expert", f"bc:{plant_run}"], tmp_path, seeds=1)
+    result = run_probe(name, ["expert", f"bc:{tiny_plant_run}"], tmp_path, seeds=1)
     folder = tmp_path / name
     rows = list(csv.DictReader((folder / "rows.csv").open()))
-    assert {r["driver"] for r in rows} == {"expert", f"bc:{plant_run}"}
+    assert {r["driver"] for r in rows} == {"expert", f"bc:{tiny_plant_run}"}
     assert (folder / "plot.png").stat().st_size > 1000
     assert json.loads((folder / "probe.json").read_text())["headline"] == result["headline"]
     expert = [r for r in rows if r["driver"] == "expert"]
@@ -78,7 +67,9 @@ def test_verdicts_follow_the_numbers() -> None:
     }
 
 
-def test_closed_loop_probes_picture_a_decision_of_the_first_seed(plant_run: Path, tmp_path: Path) -> None:
-    run_probe("fence", [f"bc:{plant_run}"], tmp_path, seeds=1)
+def test_closed_loop_probes_picture_a_decision_of_the_first_seed(
+    tiny_plant_run: Path, tmp_path: Path
+) -> None:
+    run_probe("fence", [f"bc:{tiny_plant_run}"], tmp_path, seeds=1)
     frames = list((tmp_path / "fence" / "frames").glob("*.png"))
     assert len(frames) == 1 and frames[0].stat().st_size > 5000

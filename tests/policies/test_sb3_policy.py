@@ -14,18 +14,15 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from plantrl.envs.env import PlanTDrivingEnv
 from plantrl.envs.plan import Plan
 from plantrl.policies import checkpoint
-from plantrl.policies.plant import PlanT, plan_vector, preset
+from plantrl.policies.plant import PlanT, plan_vector
 from plantrl.policies.sb3_policy import PlanTPolicy, adjust_plan, speed_lateral
 
 SCENARIO = "parked_obstacle"
 
 
 @pytest.fixture(scope="module")
-def bc_checkpoint(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    torch.manual_seed(0)
-    model = PlanT(preset("tiny"))
-    # make the heads non-trivial: a random net that also moves its plan with the input
-    return checkpoint.save(tmp_path_factory.mktemp("bc") / "model.pt", model)
+def bc_checkpoint(tiny_plant_run: Path) -> Path:
+    return tiny_plant_run / "model.pt"
 
 
 def _env() -> PlanTDrivingEnv:

@@ -6,11 +6,8 @@ import json
 from pathlib import Path
 
 import pytest
-import torch
 
 from plantrl.eval.benchmark import run_route
-from plantrl.policies import checkpoint
-from plantrl.policies.plant import PlanT, preset
 from plantrl.rl_finetune.ppo import FinetuneConfig, finetune
 
 TINY = dict(
@@ -28,23 +25,15 @@ TINY = dict(
 )
 
 
-@pytest.fixture(scope="module")
-def bc_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    torch.manual_seed(0)
-    run = tmp_path_factory.mktemp("bc")
-    checkpoint.save(run / "model.pt", PlanT(preset("tiny")))
-    return run
-
-
-def test_finetune_writes_a_run_logs_its_terms_and_resumes(bc_run: Path, tmp_path: Path) -> None:
+def test_finetune_writes_a_run_logs_its_terms_and_resumes(tiny_plant_run: Path, tmp_path: Path) -> None:
     out = tmp_path / "ppo"
-    first = finetune(bc_run, out, FinetuneConfig(total_decisions=32, **TINY), progress_bar=False)
+    first = finetune(tiny_plant_run, out, FinetuneConfig(total_decisions=32, **TINY), progress_bar=False)
     assert first["decisions"] == 32 and first["iterations"] == 1
     for name in ("config.json", "ppo.zip", "model.pt", "param_drift.json", "eval_history.jsonl"):
         assert (out / name).exists(), name
     # iteration 1 was the critic warm-up: the actor did not move
     assert all(v["relative_l2"] == 0 for k, v in first["param_drift"].items() if k != "log_std")
-    again = finetune(bc_run, out, FinetuneConfig(total_decisions=96, **TINY), progress_bar=False)
+    again = finetune(tiny_plant_run, out, FinetuneConfig(total_decisions=96, **TINY), progress_bar=False)
     assert again["decisions"] == 96 and again["iterations"] == 3  # resumed, not restarted
     assert max(v.get("relative_l2", 0) for v in again["param_drift"].values()) > 0  # it trained
     history = [json.loads(line) for line in (out / "eval_history.jsonl").read_text().splitlines()]
@@ -59,16 +48,25 @@ def test_finetune_writes_a_run_logs_its_terms_and_resumes(bc_run: Path, tmp_path
     assert {"reward/progress", "reward/post_crash", "eval/ds", "train/approx_kl", "train/bc_reg"} <= tags
 
 
-def test_before_any_update_the_exported_policy_drives_exactly_as_bc(bc_run: Path, tmp_path: Path) -> None:
+def test_before_any_update_the_exported_policy_drives_exactly_as_bc(
+    tiny_plant_run: Path, tmp_path: Path
+) -> None:
     out = tmp_path / "ppo"
-    finetune(bc_run, out, FinetuneConfig(total_decisions=32, **TINY), progress_bar=False)
+    finetune(tiny_plant_run, out, FinetuneConfig(total_decisions=32, **TINY), progress_bar=False)
     before = out / "checkpoints" / "iter_0000.pt"  # exported after the first rollout, before its update
     route = ("parked_obstacle", 300_000)
-    assert run_route(f"ppo:{before}", *route) == run_route(f"bc:{bc_run}", *route)
+    assert run_route(f"ppo:{before}", *route) == run_route(f"bc:{tiny_plant_run}", *route)
 
 
-def test_a_run_folder_with_another_config_is_refused(bc_run: Path, tmp_path: Path) -> None:
+def test_a_run_folder_with_another_config_is_refused(tiny_plant_run: Path, tmp_path: Path) -> None:
     out = tmp_path / "ppo"
-    finetune(bc_run, out, FinetuneConfig(total_decisions=16, **{**TINY, "eval_every": 0}), progress_bar=False)
+    finetune(
+        tiny_plant_run,
+        out,
+        FinetuneConfig(total_decisions=16, **{**TINY, "eval_every": 0}),
+        progress_bar=False,
+    )
     with pytest.raises(ValueError, match="another config"):
-        finetune(bc_run, out, FinetuneConfig(total_decisions=16, **{**TINY, "eval_every": 0, "lr": 1.0}))
+        finetune(
+            tiny_plant_run, out, FinetuneConfig(total_decisions=16, **{**TINY, "eval_every": 0, "lr": 1.0})
+        )
