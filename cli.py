@@ -86,7 +86,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 def cmd_collect(args: argparse.Namespace) -> int:
     from plantrl.il_pretrain.collect import collect
 
-    result = collect(args.suite, args.split, Path(args.out), workers=args.workers, limit=args.limit)
+    learner = Path(args.learner) if args.learner else None
+    result = collect(
+        args.suite, args.split, Path(args.out), workers=args.workers, limit=args.limit, learner=learner
+    )
     print(json.dumps({k: round(v, 2) if isinstance(v, float) else v for k, v in result.items()}))
     print(f"wrote {args.out}/index.json and {args.out}/shards/")
     return 0
@@ -96,6 +99,28 @@ def cmd_dataset(args: argparse.Namespace) -> int:
     from plantrl.il_pretrain.collect import dataset_info
 
     print(dataset_info(Path(args.dir)))
+    return 0
+
+
+def cmd_dagger(args: argparse.Namespace) -> int:
+    from plantrl.il_pretrain.bc import BCConfig
+    from plantrl.il_pretrain.dagger import DAggerConfig, train_dagger
+
+    cfg = DAggerConfig(
+        rounds=args.rounds,
+        budget_min=args.budget_min,
+        first_share=args.first_share if args.rounds > 0 else 1.0,
+        routes=args.routes,
+        workers=args.workers,
+    )
+    log = train_dagger(Path(args.data), Path(args.out), BCConfig(preset=args.preset, seed=args.seed), cfg)
+    for stage in log["stages"]:
+        t = stage["train"]
+        print(
+            f"round {stage['round']}: {t['steps']} steps ({t['epochs']} epochs), val waypoints L1 "
+            f"{t.get('waypoints_l1', float('nan')):.3f} m, path L1 {t.get('path_l1', float('nan')):.3f} m"
+        )
+    print(f"wrote {args.out}/model.pt and {args.out}/dagger.json")
     return 0
 
 
@@ -112,7 +137,10 @@ def cmd_train_bc(args: argparse.Namespace) -> int:
     overrides = {
         k: v for k, v in (("representation", args.representation), ("generator", args.generator)) if v
     }
-    result = train_bc(Path(args.data), Path(args.out), cfg, model_overrides=overrides)
+    init = Path(args.init) if args.init else None
+    if init is not None and init.is_dir():
+        init = init / "model.pt"
+    result = train_bc([Path(d) for d in args.data], Path(args.out), cfg, model_overrides=overrides, init=init)
     print(json.dumps({k: round(v, 4) if isinstance(v, float) else v for k, v in result.items()}))
     print(f"wrote {args.out}/model.pt, {args.out}/config.json, {args.out}/tb/")
     return 0
@@ -253,6 +281,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True)
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--limit", type=int, default=None, help="only the first N routes")
+    p.add_argument(
+        "--learner",
+        default="",
+        help="a BC run or PlanT checkpoint that drives while the expert labels its states (DAgger)",
+    )
     p.set_defaults(fn=cmd_collect)
 
     p = sub.add_parser("dataset", help="inspect a collected dataset")
@@ -261,7 +294,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(fn=cmd_dataset)
 
     p = sub.add_parser("train-bc", help="behaviour cloning of PlanT 2.0 on collected expert data")
-    p.add_argument("--data", required=True)
+    p.add_argument(
+        "--data", required=True, nargs="+", help="one dataset, or several (expert + DAgger rounds)"
+    )
+    p.add_argument("--init", default="", help="start from this BC run's or checkpoint's weights")
     p.add_argument("--out", required=True)
     p.add_argument("--preset", default="cpu", help="tiny, quick, cpu or paper")
     p.add_argument("--epochs", type=int, default=None, help="default: as many as fit in --budget-min")
@@ -273,6 +309,20 @@ def build_parser() -> argparse.ArgumentParser:
         "--generator", default="", help="single_gru, multi_gru or multi_linear (default: the preset's)"
     )
     p.set_defaults(fn=cmd_train_bc)
+
+    p = sub.add_parser(
+        "dagger", help="behaviour cloning, then DAgger rounds: the model drives, the expert labels"
+    )
+    p.add_argument("--data", required=True, help="the expert dataset (plantrl collect --out)")
+    p.add_argument("--out", required=True)
+    p.add_argument("--preset", default="cpu", help="tiny, quick, cpu or paper")
+    p.add_argument("--rounds", type=int, default=2)
+    p.add_argument("--budget-min", type=float, default=30.0, help="training minutes over all rounds")
+    p.add_argument("--first-share", type=float, default=0.4, help="of the budget for BC on the expert data")
+    p.add_argument("--routes", type=int, default=None, help="train routes driven per round (default all)")
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(fn=cmd_dagger)
 
     p = sub.add_parser("finetune", help="PPO fine-tuning of a BC run (stable-baselines3), resumable")
     p.add_argument("--init", required=True, help="a BC run folder or PlanT checkpoint")

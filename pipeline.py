@@ -1,4 +1,4 @@
-"""``plantrl pipeline``: collect -> BC -> PPO -> evaluate (expert, lane follower, BC, PPO)
+"""``plantrl pipeline``: collect -> BC with DAgger rounds -> PPO -> evaluate (expert, lane follower, BC, PPO)
 -> probes -> report, stage by stage.
 
 Each stage writes into ``OUT/<stage>`` and is skipped when its output is complete, so a
@@ -20,7 +20,8 @@ from plantrl import atomic
 class PipelinePreset:
     collect_routes: int  # from short/train, families interleaved
     bc_preset: str
-    bc_budget_min: float
+    bc_budget_min: float  # training minutes over BC and its DAgger rounds
+    dagger_rounds: int
     ppo_decisions: int  # PPO env steps
     ppo_eval_every: int  # iterations between closed-loop evaluations on short/val (0: none)
     eval_routes: int | None  # from short/test; None = all 209
@@ -35,6 +36,7 @@ PIPELINE_PRESETS = {
         collect_routes=220,
         bc_preset="quick",
         bc_budget_min=4.0,
+        dagger_rounds=1,
         ppo_decisions=6144,
         ppo_eval_every=4,
         eval_routes=110,
@@ -43,7 +45,8 @@ PIPELINE_PRESETS = {
     "cpu": PipelinePreset(
         collect_routes=660,
         bc_preset="cpu",
-        bc_budget_min=25.0,
+        bc_budget_min=30.0,
+        dagger_rounds=2,
         ppo_decisions=30_000,
         ppo_eval_every=5,
         eval_routes=None,
@@ -53,6 +56,7 @@ PIPELINE_PRESETS = {
         collect_routes=11,
         bc_preset="tiny",
         bc_budget_min=0.2,
+        dagger_rounds=1,
         ppo_decisions=64,
         ppo_eval_every=0,
         eval_routes=11,
@@ -71,8 +75,9 @@ def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
     from plantrl.eval.benchmark import evaluate
     from plantrl.eval.probes import PROBES, run_probes
     from plantrl.eval.report import write_report
-    from plantrl.il_pretrain.bc import BCConfig, train_bc
+    from plantrl.il_pretrain.bc import BCConfig
     from plantrl.il_pretrain.collect import collect
+    from plantrl.il_pretrain.dagger import DAggerConfig, train_dagger
     from plantrl.rl_finetune.ppo import FinetuneConfig, finetune
 
     if preset_name not in PIPELINE_PRESETS:
@@ -81,8 +86,20 @@ def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
     out = Path(out)
     _stage(1, f"collect: expert data on {p.collect_routes} short/train routes -> {out / 'data'}")
     data = collect("short", "train", out / "data", workers=p.workers, limit=p.collect_routes)
-    _stage(2, f"train-bc: preset {p.bc_preset}, budget {p.bc_budget_min} min -> {out / 'bc'}")
-    bc = train_bc(out / "data", out / "bc", BCConfig(preset=p.bc_preset, budget_min=p.bc_budget_min))
+    _stage(
+        2,
+        f"dagger: BC preset {p.bc_preset} and {p.dagger_rounds} DAgger round(s), "
+        f"{p.bc_budget_min} min of training -> {out / 'bc'}",
+    )
+    dagger_cfg = DAggerConfig(
+        rounds=p.dagger_rounds,
+        budget_min=p.bc_budget_min,
+        first_share=0.4 if p.dagger_rounds else 1.0,
+        routes=p.collect_routes,
+        workers=p.workers,
+    )
+    dagger = train_dagger(out / "data", out / "bc", BCConfig(preset=p.bc_preset), dagger_cfg)
+    bc = dagger["stages"][-1]["train"]
     _stage(3, f"finetune: PPO for {p.ppo_decisions} decisions -> {out / 'ppo'}")
     ppo_cfg = FinetuneConfig(
         total_decisions=p.ppo_decisions,
@@ -111,9 +128,11 @@ def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
         )
         atomic.write_json(probes_done, {"seeds": p.probe_seeds})
     _stage(6, f"report -> {out / 'report.md'}")
+    epochs = sum(st["train"]["epochs"] for st in dagger["stages"])
     preamble = (
         f"Pipeline preset `{preset_name}`: data {data['samples']} samples from {data['kept_routes']} routes; "
-        f"BC `{p.bc_preset}` for {bc['epochs']} epochs; PPO {ppo['decisions']} decisions "
+        f"BC `{p.bc_preset}` with {p.dagger_rounds} DAgger round(s), "
+        f"{epochs:.1f} epochs in all; PPO {ppo['decisions']} decisions "
         f"({ppo['iterations']} iterations)."
     )
     write_report([out / "eval" / n for n in drivers], out / "probes", out / "report.md", preamble=preamble)

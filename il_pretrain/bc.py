@@ -178,20 +178,31 @@ def split_by_route(route_key: np.ndarray, fraction: float, seed: int) -> tuple[n
 
 
 def train_bc(
-    data_dir: Path,
+    data_dir: Path | list[Path],
     run_dir: Path,
     cfg: BCConfig,
     model_overrides: dict[str, Any] | None = None,
     log_every: int = 20,
+    init: Path | None = None,
 ) -> dict[str, Any]:
-    """Train (or resume) a BC run; returns the final validation metrics."""
+    """Train (or resume) a BC run; returns the final validation metrics.
+
+    ``data_dir`` may list several datasets (the expert's and DAgger rounds). ``init``, a
+    PlanT checkpoint of the same model config, starts from its weights instead of a fresh
+    initialisation (a fresh optimizer; the epochs and lr schedule are this run's)."""
     from torch.utils.tensorboard import SummaryWriter
 
     torch.set_num_threads(cfg.threads)
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
+    data_dirs = [Path(d) for d in (data_dir if isinstance(data_dir, list) else [data_dir])]
+    data_key = " ".join(map(str, data_dirs))
     model_cfg = preset(cfg.preset, **(model_overrides or {}))
-    raw = load_shards(Path(data_dir))
+    init_state = None
+    if init is not None:
+        init_model, _ = checkpoint.load(Path(init), expect=model_cfg)
+        init_state = init_model.state_dict()
+    raw = load_shards(data_dirs)
     data = to_tensors(raw)
     train_idx, val_idx = split_by_route(
         raw["scenario_id"] * 10_000_000 + raw["seed"], cfg.val_fraction, cfg.seed
@@ -205,11 +216,11 @@ def train_bc(
     start_step = 0
     if state_path.exists() and config_path.exists():
         resolved = json.loads(config_path.read_text())
-        if resolved["model"] != dataclasses.asdict(model_cfg) or resolved["data"] != str(data_dir):
+        if resolved["model"] != dataclasses.asdict(model_cfg) or resolved["data"] != data_key:
             raise ValueError(
                 f"{run_dir}: a run with another model config or dataset is there; use a new --out"
             )
-        epochs = int(resolved["epochs"])
+        total = int(resolved.get("steps", int(resolved["epochs"]) * steps_per_epoch))
         state = torch.load(state_path, map_location="cpu", weights_only=False)
         model.load_state_dict(state["model"])
         opt.load_state_dict(state["optimizer"])
@@ -217,21 +228,27 @@ def train_bc(
         torch.set_rng_state(state["torch_rng"])
         start_step = int(state["step"])
     else:
-        epochs = cfg.epochs or _epochs_for_budget(model, opt, data, train_idx, cfg, steps_per_epoch, gen)
+        if cfg.epochs is not None:
+            total = cfg.epochs * steps_per_epoch
+        else:
+            total = _steps_for_budget(model, opt, data, train_idx, cfg, steps_per_epoch, gen)
         resolved = {
             "bc": dataclasses.asdict(cfg),
             "model": dataclasses.asdict(model_cfg),
-            "data": str(data_dir),
-            "epochs": epochs,
+            "data": data_key,
+            "init": str(init) if init is not None else None,
+            "epochs": round(total / steps_per_epoch, 3),
+            "steps": total,
             "train_samples": int(train_idx.size),
             "val_samples": int(val_idx.size),
         }
         atomic.write_json(config_path, resolved)
         torch.manual_seed(cfg.seed)  # the timing probe must not change the curve
         model = PlanT(model_cfg)
+        if init_state is not None:
+            model.load_state_dict(init_state)
         opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, betas=cfg.betas, weight_decay=cfg.weight_decay)
         gen = torch.Generator().manual_seed(cfg.seed)
-    total = epochs * steps_per_epoch
     drop_at = total - max(1, total // 30)
     writer = SummaryWriter(str(run_dir / "tb"), purge_step=start_step)
     val: dict[str, float] = {}
@@ -254,7 +271,7 @@ def train_bc(
                 writer.add_scalar("bc/lr", lr, step)
                 writer.add_scalar("bc/samples_per_s", seen / max(time.perf_counter() - t0, 1e-9), step)
                 bar.set_postfix(loss=f"{float(terms['loss']):.3f}")
-            if k == steps_per_epoch - 1:  # end of an epoch: validate, save
+            if k == steps_per_epoch - 1 or step == total - 1:  # end of an epoch or of the run: validate, save
                 val = evaluate_offline(model, data, val_idx, cfg)
                 for name, mean in val.items():
                     writer.add_scalar(f"bc/val_{name}", mean, step)
@@ -265,7 +282,7 @@ def train_bc(
     writer.close()
     if not val:
         val = evaluate_offline(model, data, val_idx, cfg)
-    return {"epochs": epochs, "steps": total, **val}
+    return {"epochs": round(total / steps_per_epoch, 3), "steps": total, **val}
 
 
 def _train_step(
@@ -283,16 +300,17 @@ def _train_step(
     return {name: value.detach() for name, value in terms.items()}
 
 
-def _epochs_for_budget(model, opt, data, train_idx, cfg: BCConfig, steps_per_epoch: int, gen) -> int:
-    """Time a few steps and fit the epochs in ``budget_min``."""
+def _steps_for_budget(model, opt, data, train_idx, cfg: BCConfig, steps_per_epoch: int, gen) -> int:
+    """Time a few steps and fit the steps in ``budget_min``: whole epochs when at least one
+    fits (each epoch then sees every sample once), else the part of one epoch that fits."""
     probe = min(10, steps_per_epoch)
     start = time.perf_counter()
     for k in range(probe):
         idx = torch.from_numpy(train_idx[(k * cfg.batch_size) % train_idx.size :][: cfg.batch_size])
         _train_step(model, opt, data, idx, cfg, gen)
-    per_step = (time.perf_counter() - start) / probe
-    per_epoch = per_step * steps_per_epoch * 1.1  # validation and saving
-    return max(1, int(cfg.budget_min * 60 // per_epoch))
+    per_step = (time.perf_counter() - start) / probe * 1.1  # validation and saving
+    steps = max(1, int(cfg.budget_min * 60 / per_step))
+    return steps if steps < steps_per_epoch else steps // steps_per_epoch * steps_per_epoch
 
 
 def _save_state(path: Path, model: PlanT, opt, gen: torch.Generator, step: int) -> None:

@@ -58,20 +58,27 @@ def config_hash(config: dict[str, Any]) -> str:
     return hashlib.sha256(json.dumps(config, sort_keys=True, default=str).encode()).hexdigest()[:12]
 
 
-def collect_route(scenario: str, seed: int) -> dict[str, Any]:
-    """Drive the expert over one route; returns its arrays (empty if filtered) and a summary."""
+def collect_route(scenario: str, seed: int, learner: str | None = None) -> dict[str, Any]:
+    """Drive one route and record it; returns its arrays (empty if filtered) and a summary.
+
+    Without ``learner`` the expert drives. With ``learner`` (a PlanT checkpoint) the learner
+    drives and the expert labels the states it reaches (DAgger)."""
     from plantrl.envs.env import PlanTDrivingEnv
     from plantrl.envs.observation import token_rows
     from plantrl.envs.scenario import load
-    from plantrl.il_pretrain.expert import Expert
+    from plantrl.eval.drivers import PlanTDriver
+    from plantrl.il_pretrain.expert import Expert, ExpertConfig
 
     config = {"scenario": scenario}
     env = PlanTDrivingEnv(config)
     obs, _ = env.reset(seed=seed)
-    expert = Expert()
+    expert = Expert(ExpertConfig(recheck_bypass=learner is not None))
+    driver = PlanTDriver(f"bc:{learner}", Path(learner)) if learner is not None else None
     world = env.world
     assert world is not None and world.ego is not None
-    rec: dict[str, list] = {k: [] for k in (*INPUT_KEYS, "path", "target_speed", "standing_hit")}
+    rec: dict[str, list] = {
+        k: [] for k in (*INPUT_KEYS, "path", "target_speed", "planned_waypoints", "standing_hit")
+    }
     launched = False
     launch_end = 0
     poses, token_ids, id_pose = [], [], []
@@ -95,7 +102,9 @@ def collect_route(scenario: str, seed: int) -> dict[str, Any]:
             rec[k].append(obs[k])
         rec["path"].append(plan.path.astype(np.float32))
         rec["target_speed"].append(np.float32(plan.target_speed))
-        obs, _, terminated, truncated, info = env.step(plan.to_action())
+        rec["planned_waypoints"].append(plan.waypoints.astype(np.float32))
+        action = plan.to_action() if driver is None else driver.act(env, obs)
+        obs, _, terminated, truncated, info = env.step(action)
         steps.append(info["events"])
         rec["standing_hit"].append(any(c["ego_standing"] for c in info["events"]["collisions"]))
         if terminated or truncated:
@@ -103,14 +112,21 @@ def collect_route(scenario: str, seed: int) -> dict[str, Any]:
     assert world.tracker is not None
     result = route_result(scenario, load(scenario).family, seed, steps, world.tracker.unstopped_crashes())
     n_obj = env.cfg.observation.max_objects
-    keep = [i for i in range(launch_end, len(steps) - N_WAYPOINTS) if not rec["standing_hit"][i]]
+    # The expert's own waypoint labels are where it then drove; a learner's states get the
+    # expert's planned waypoints (where the learner drove is not what we want it to learn),
+    # so those samples need no future and the route's end is kept.
+    last = len(steps) - N_WAYPOINTS if driver is None else len(steps) - 1
+    keep = [i for i in range(launch_end, last) if not rec["standing_hit"][i]]
     arrays: dict[str, np.ndarray] = {}
-    if result.success and keep:
+    if (result.success or driver is not None) and keep:
         wps, fc, mask = [], [], []
         for i in keep:
             pos, heading = poses[i]
-            future = np.array([poses[i + k][0] for k in range(1, N_WAYPOINTS + 1)])
-            wps.append(to_ego(future, pos, heading).astype(np.float32))
+            if driver is None:
+                future = np.array([poses[i + k][0] for k in range(1, N_WAYPOINTS + 1)])
+                wps.append(to_ego(future, pos, heading).astype(np.float32))
+            else:
+                wps.append(rec["planned_waypoints"][i])
             f = np.zeros((n_obj, 4), np.float32)
             m = np.zeros(n_obj, np.float32)
             for slot, actor in enumerate(token_ids[i]):
@@ -139,11 +155,12 @@ def collect_route(scenario: str, seed: int) -> dict[str, Any]:
         "decisions": len(steps),
         "samples": int(len(arrays.get("step", []))),
         "config_hash": config_hash(dataclasses.asdict(env.cfg)),
+        "learner": learner,
     }
     return {"arrays": arrays, "summary": summary}
 
 
-def _worker(job: tuple[str, int]) -> dict[str, Any]:
+def _worker(job: tuple[str, int, str | None]) -> dict[str, Any]:
     return collect_route(*job)
 
 
@@ -171,8 +188,19 @@ def read_index(out_dir: Path) -> dict[str, Any]:
 
 
 def collect(
-    suite: str, split: str, out_dir: Path, workers: int = 2, limit: int | None = None
+    suite: str,
+    split: str,
+    out_dir: Path,
+    workers: int = 2,
+    limit: int | None = None,
+    learner: Path | None = None,
 ) -> dict[str, Any]:
+    """Record a suite split into ``out_dir``; with ``learner`` (a PlanT checkpoint or BC run
+    folder) the learner drives and the expert labels (one DAgger round)."""
+    if learner is not None:
+        learner = Path(learner) / "model.pt" if Path(learner).is_dir() else Path(learner)
+        if not learner.is_file():
+            raise FileNotFoundError(f"--learner {learner}: no PlanT checkpoint there")
     if split == "probe":
         raise ValueError("probe seeds are for the insight probes only, never for data collection")
     pairs = get_suite(suite).pairs(split)
@@ -183,7 +211,14 @@ def collect(
     for tmp in (out_dir / "shards").glob(".*.tmp"):
         tmp.unlink()  # left by a kill mid-write
     index = read_index(out_dir)
-    todo = [(s, seed) for s, seed in pairs if shard_name(s, seed) not in index["routes"]]
+    done = {r.get("learner") for r in index["routes"].values()}
+    if done and done != {str(learner) if learner else None}:
+        raise ValueError(f"{out_dir}: holds routes driven by {sorted(map(str, done))}; use a new --out")
+    todo = [
+        (s, seed, str(learner) if learner else None)
+        for s, seed in pairs
+        if shard_name(s, seed) not in index["routes"]
+    ]
     start = time.perf_counter()
     new_samples = 0
     with tqdm(total=len(pairs), initial=len(pairs) - len(todo), desc="collect", unit="route") as bar:
@@ -214,28 +249,33 @@ def collect(
     }
 
 
-def load_shards(out_dir: Path) -> dict[str, np.ndarray]:
-    """Every kept sample of a dataset, concatenated (with ``seed`` and ``scenario_id``)."""
-    out_dir = Path(out_dir)
-    if not (out_dir / "index.json").exists():
-        raise FileNotFoundError(
-            f"{out_dir}: not a plantrl dataset (no index.json); run plantrl collect --out {out_dir}"
-        )
-    index = read_index(out_dir)
+def load_shards(out_dir: Path | list[Path]) -> dict[str, np.ndarray]:
+    """Every kept sample of one dataset or several (an expert set and its DAgger rounds),
+    concatenated, with ``seed`` and ``scenario_id`` (numbered over all of them)."""
+    dirs = [Path(d) for d in (out_dir if isinstance(out_dir, list) else [out_dir])]
+    indices = []
+    for d in dirs:
+        if not (d / "index.json").exists():
+            raise FileNotFoundError(
+                f"{d}: not a plantrl dataset (no index.json); run plantrl collect --out {d}"
+            )
+        indices.append(read_index(d))
+    scenarios = sorted({r["scenario"] for index in indices for r in index["routes"].values()})
     parts: dict[str, list[np.ndarray]] = {}
-    scenarios = sorted({r["scenario"] for r in index["routes"].values()})
-    for name, r in sorted(index["routes"].items()):
-        if not r["samples"]:
-            continue
-        with np.load(out_dir / "shards" / name) as z:
-            n = int(z["step"].shape[0])
-            for key in z.files:
-                if key != "meta":
-                    parts.setdefault(key, []).append(z[key])
-            parts.setdefault("seed", []).append(np.full(n, r["seed"], np.int64))
-            parts.setdefault("scenario_id", []).append(np.full(n, scenarios.index(r["scenario"]), np.int64))
+    for d, index in zip(dirs, indices, strict=True):
+        for name, r in sorted(index["routes"].items()):
+            if not r["samples"]:
+                continue
+            with np.load(d / "shards" / name) as z:
+                n = int(z["step"].shape[0])
+                for key in z.files:
+                    if key != "meta":
+                        parts.setdefault(key, []).append(z[key])
+                parts.setdefault("seed", []).append(np.full(n, r["seed"], np.int64))
+                scenario_id = scenarios.index(r["scenario"])
+                parts.setdefault("scenario_id", []).append(np.full(n, scenario_id, np.int64))
     if not parts:
-        raise ValueError(f"{out_dir}: the dataset holds no samples")
+        raise ValueError(f"{', '.join(map(str, dirs))}: the dataset holds no samples")
     return {k: np.concatenate(v) for k, v in parts.items()}
 
 

@@ -54,9 +54,14 @@ class ExpertConfig:
     # triggers of pedestrians and cut-in cars (slow down before reaching them). This is the
     # knowledge a rigid expert passes on to an imitator (the paper's insight 5).
     foresight: bool = True
+    # Labelling another driver's states (DAgger): while that driver has not yet left its lane,
+    # a begun bypass is decided again every decision, so an oncoming car that arrives while
+    # it hesitates turns the label back to waiting. Driving itself, the expert commits.
+    recheck_bypass: bool = False
 
 
 LANE_FOLLOWER = ExpertConfig(bypass=False, obey_rules=False, make_way=False, foresight=False)
+RECHECK_LATERAL_M = 1.0  # ego this close to its route: a bypass is not yet under way
 TRIGGER_SPEED_MARGIN_M = 7.0  # trigger distances run centre to centre: two half cars and 2 m
 
 
@@ -87,6 +92,9 @@ class Expert:
         if self.cfg.make_way and self._emergency_behind(world, s0):
             shift, target_cap = -1.8, 2.0
         if self.bypass is not None and s0 > self.bypass[1] + RAMP_OUT:
+            self.bypass = None
+        recheck = self.cfg.recheck_bypass and self.bypass is not None and s0 < self.bypass[0]
+        if recheck and world.ego_route()[2] < RECHECK_LATERAL_M:
             self.bypass = None
 
         def offsets(s: np.ndarray) -> np.ndarray:  # the path's lateral offset along the route
@@ -252,7 +260,12 @@ class Expert:
             if abs(world._r[e, lane]) > 3.0:
                 continue
             gap = float(rules.line_s[k] - world._s[e, lane] - half_l)
-            if gap < -1.0 or gap > LOOK_AHEAD:
+            # A stop sign not yet stopped at binds until the ego's centre is past the line (where
+            # the rule is judged), so a driver that overshoots the stop point is told to stop
+            # now, not to go; anything else counts as passed once the front is 1 m beyond.
+            unstopped_sign = not rules.line_is_light[k] and k not in self.stopped_lines
+            passed_at = -half_l - 0.5 if unstopped_sign else -1.0
+            if gap < passed_at or gap > LOOK_AHEAD:
                 continue
             must_stop = False
             if rules.line_is_light[k]:

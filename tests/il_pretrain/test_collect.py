@@ -104,3 +104,52 @@ def test_probe_seeds_and_missing_datasets_are_refused(tmp_path: Path) -> None:
         collect("short", "probe", tmp_path / "p")
     with pytest.raises(FileNotFoundError, match="not a plantrl dataset"):
         load_shards(tmp_path / "nothing")
+
+
+def test_dagger_round_labels_the_learners_states_with_the_expert(
+    tiny_plant_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from plantrl.envs.env import PlanTDrivingEnv
+    from plantrl.eval.drivers import PlanTDriver
+    from plantrl.il_pretrain.expert import LANE_FOLLOWER, Expert, ExpertConfig
+
+    # An untrained PlanT never launches (so every frame is dropped as launch); the lane
+    # follower stands in as a learner that drives, but not like the expert.
+    def lane_follower_act(self: PlanTDriver, env: PlanTDrivingEnv, obs: dict) -> np.ndarray:
+        if not hasattr(self, "stand_in"):
+            self.stand_in = Expert(LANE_FOLLOWER)
+        return self.stand_in.plan(env.world).to_action()
+
+    monkeypatch.setattr(PlanTDriver, "act", lane_follower_act)
+    learner = tiny_plant_run / "model.pt"
+    out = collect_route("parked_obstacle", 100000, learner=str(learner))
+    a, s = out["arrays"], out["summary"]
+    assert s["learner"] == str(learner) and s["samples"] == len(a["step"]) > 0
+    # the learner's failed route is kept (it never bypasses the parked car)
+    expert_run = collect_route("parked_obstacle", 100000)["summary"]
+    assert expert_run["success"] and not s["success"]
+    assert int(a["step"][-1]) == s["decisions"] - 2  # no future needed: the end is kept
+    # replay: the learner drives, a rechecking expert labels every state it reaches
+    env = PlanTDrivingEnv({"scenario": "parked_obstacle"})
+    obs, _ = env.reset(seed=100000)
+    driver, expert = PlanTDriver("stand-in", learner), Expert(ExpertConfig(recheck_bypass=True))
+    labels = []
+    for _ in range(int(a["step"][-1]) + 1):
+        assert env.world is not None
+        plan = expert.plan(env.world)
+        labels.append((obs["objects"], plan.path, plan.waypoints))
+        obs, *_ = env.step(driver.act(env, obs))
+    for k in range(0, len(a["step"]), max(1, len(a["step"]) // 10)):
+        objects, path, waypoints = labels[int(a["step"][k])]
+        np.testing.assert_allclose(a["objects"][k], objects, atol=1e-5)
+        np.testing.assert_allclose(a["path"][k], path, atol=1e-4)
+        np.testing.assert_allclose(a["waypoints"][k], waypoints, atol=1e-4)
+    # stuck behind the parked car, the learner is told to go round it: the label leaves the lane
+    assert np.abs(a["path"][-20:, 10, 1]).max() > 2.0
+    # one learner per dataset folder
+    collect("short", "train", tmp_path / "d", workers=1, limit=1, learner=learner)
+    with pytest.raises(ValueError, match="driven by"):
+        collect("short", "train", tmp_path / "d", workers=1, limit=2)
+    # several datasets load as one, scenario ids numbered over all of them
+    one, two = load_shards(tmp_path / "d"), load_shards([tmp_path / "d", tmp_path / "d"])
+    assert two["step"].size == 2 * one["step"].size and set(two["scenario_id"]) == set(one["scenario_id"])

@@ -1,0 +1,104 @@
+"""Behaviour cloning with DAgger rounds (Ross et al., 2011): train on the expert's data, let
+the model drive the same training routes while the expert labels every state it reaches,
+train on everything so far, repeat.
+
+Why: a BC model trained only on the expert's states drifts closed-loop into states the
+expert never visited (creeping up to an obstacle it should have started to pass, standing
+behind it, hugging a fence after a wide swerve) and has no label for them. On `short` the
+`cpu` BC model failed every bypass family this way (docs/plant.md). The expert is
+privileged and can label any state, so the remedy costs only the learner's rollouts.
+
+The time budget is training time: ``first_share`` of it for BC from scratch on the expert
+data, the rest split evenly over the rounds, each of which fine-tunes the previous round's
+weights on the aggregated data (a fresh optimizer, the same recipe). Collection is not
+counted in it. Layout of a run folder::
+
+    RUN/round_0/            BC on the expert data (a train-bc run folder)
+    RUN/data_round_K/       the learner of round K-1 driving, labelled by the expert
+    RUN/round_K/            fine-tuned on the expert data and data_round_1..K
+    RUN/model.pt            the last round's model (what ``evaluate --driver bc:RUN`` reads)
+    RUN/dagger.json         per stage: validation metrics, samples, seconds
+
+Every stage resumes (train-bc and collect do), so a killed run continues where it stopped.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from plantrl import atomic
+from plantrl.il_pretrain.bc import BCConfig, train_bc
+from plantrl.il_pretrain.collect import collect
+
+
+@dataclass(frozen=True)
+class DAggerConfig:
+    rounds: int = 2
+    budget_min: float = 30.0  # training minutes over all stages
+    first_share: float = 0.4  # of the budget for BC on the expert data alone
+    suite: str = "short"
+    split: str = "train"
+    routes: int | None = None  # the first N routes of the split per round (None: all)
+    workers: int = 2
+
+    def __post_init__(self) -> None:
+        if self.rounds < 0 or self.budget_min <= 0 or not 0 < self.first_share <= 1:
+            raise ValueError("DAggerConfig: rounds >= 0, budget_min > 0 and first_share in (0, 1]")
+        if self.rounds == 0 and self.first_share != 1:
+            raise ValueError("DAggerConfig: with 0 rounds, first_share must be 1")
+
+    def stage_budgets(self) -> list[float]:
+        if self.rounds == 0:
+            return [self.budget_min]
+        rest = (1 - self.first_share) * self.budget_min / self.rounds
+        return [self.first_share * self.budget_min] + [rest] * self.rounds
+
+
+def train_dagger(
+    expert_data: Path,
+    run_dir: Path,
+    bc: BCConfig,
+    cfg: DAggerConfig,
+    model_overrides: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    log_path = run_dir / "dagger.json"
+    log: dict[str, Any] = {"dagger": dataclasses.asdict(cfg), "bc": dataclasses.asdict(bc), "stages": []}
+    datasets = [Path(expert_data)]
+    for k, budget in enumerate(cfg.stage_budgets()):
+        stage: dict[str, Any] = {"round": k, "budget_min": budget}
+        init = None
+        if k > 0:
+            learner = run_dir / f"round_{k - 1}" / "model.pt"
+            data_dir = run_dir / f"data_round_{k}"
+            print(f"[dagger] round {k}: {learner} drives, the expert labels -> {data_dir}", flush=True)
+            t0 = time.perf_counter()
+            stage["collect"] = collect(
+                cfg.suite, cfg.split, data_dir, workers=cfg.workers, limit=cfg.routes, learner=learner
+            )
+            stage["collect_s"] = time.perf_counter() - t0
+            datasets.append(data_dir)
+            init = learner
+        print(f"[dagger] round {k}: train-bc on {len(datasets)} dataset(s), {budget:.1f} min", flush=True)
+        t0 = time.perf_counter()
+        stage["train"] = train_bc(
+            list(datasets),
+            run_dir / f"round_{k}",
+            dataclasses.replace(bc, budget_min=budget, epochs=None),
+            model_overrides=model_overrides,
+            init=init,
+        )
+        stage["train_s"] = time.perf_counter() - t0  # a resumed stage counts only this session
+        log["stages"].append(stage)
+        atomic.write_json(log_path, log)
+    final = run_dir / f"round_{len(cfg.stage_budgets()) - 1}" / "model.pt"
+    tmp = run_dir / ".model.pt.tmp"
+    shutil.copyfile(final, tmp)
+    tmp.replace(run_dir / "model.pt")
+    return log

@@ -1,0 +1,45 @@
+"""DAgger rounds: the learner drives, the expert labels, training resumes on the union."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import torch
+
+from plantrl.il_pretrain.bc import BCConfig
+from plantrl.il_pretrain.collect import collect, read_index
+from plantrl.il_pretrain.dagger import DAggerConfig, train_dagger
+
+
+def test_a_dagger_round_collects_with_the_last_model_and_fine_tunes_it(tmp_path: Path) -> None:
+    collect("short", "train", tmp_path / "expert", workers=1, limit=3)
+    cfg = DAggerConfig(rounds=1, budget_min=0.1, first_share=0.5, routes=2, workers=1)
+    log = train_dagger(tmp_path / "expert", tmp_path / "run", BCConfig(preset="tiny", batch_size=32), cfg)
+    run = tmp_path / "run"
+    assert [s["round"] for s in log["stages"]] == [0, 1]
+    index = read_index(run / "data_round_1")
+    assert len(index["routes"]) == 2
+    assert {r["learner"] for r in index["routes"].values()} == {str(run / "round_0" / "model.pt")}
+    resolved = json.loads((run / "round_1" / "config.json").read_text())
+    assert resolved["init"] == str(run / "round_0" / "model.pt")
+    assert resolved["data"] == f"{tmp_path / 'expert'} {run / 'data_round_1'}"
+    final = torch.load(run / "model.pt", weights_only=True)["state_dict"]
+    last = torch.load(run / "round_1" / "model.pt", weights_only=True)["state_dict"]
+    first = torch.load(run / "round_0" / "model.pt", weights_only=True)["state_dict"]
+    assert all(torch.equal(final[k], last[k]) for k in final)
+    assert any(not torch.equal(first[k], last[k]) for k in first)  # round 1 trained on
+    # a rerun finds every stage done: nothing is collected or trained again
+    again = train_dagger(tmp_path / "expert", run, BCConfig(preset="tiny", batch_size=32), cfg)
+    assert again["stages"][1]["collect"]["new_samples"] == 0
+    assert again["stages"][1]["train"]["steps"] == log["stages"][1]["train"]["steps"]
+
+
+def test_stage_budgets_add_up_and_bad_configs_are_refused() -> None:
+    assert DAggerConfig(rounds=2, budget_min=30, first_share=0.4).stage_budgets() == pytest.approx([12, 9, 9])
+    assert DAggerConfig(rounds=0, first_share=1.0).stage_budgets() == [30.0]
+    with pytest.raises(ValueError):
+        DAggerConfig(rounds=0)
+    with pytest.raises(ValueError):
+        DAggerConfig(first_share=0)
