@@ -9,9 +9,11 @@
   laterally (uniform +-1 m) and rotated (uniform +-5 deg); tokens and labels move with it;
 - validation on a held-out 10 % of the routes (whole (scenario, seed) episodes).
 
-The paper's 30 epochs over 500k samples do not fit 2 cores, so the number of epochs follows
-a time budget: the first steps are timed and the epochs that fit are fixed in the run's
-config before training starts, so a resumed run follows the same curve.
+The paper's 30 epochs over 500k samples do not fit 2 cores, so the number of steps follows
+a time budget: the first steps are timed and the whole epochs that fit (or, if not one
+fits, the part of an epoch) are fixed in the run's config before training starts, so a
+resumed run follows the same curve. Nothing else should run on the machine meanwhile: two
+processes sharing 2 cores slow torch's threads more than twofold.
 
 A run folder holds ``config.json`` (resolved), ``tb/`` (TensorBoard: ``bc/`` per loss term,
 learning rate, samples/s, validation), ``state.pt`` (resume: model, optimizer, step, RNG),

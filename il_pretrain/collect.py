@@ -23,6 +23,13 @@ launch frame and a cruising frame of the same scene look alike while their drive
 differ by metres; no function fits both, and the averaged label teaches a slow cruise. The
 model learns the cruising waypoints instead, and the speed controller does the launching.
 
+DAgger rounds (``learner``: a PlanT checkpoint): the learner drives and a shadow expert
+labels every state it reaches (``ExpertConfig(recheck_bypass=True)``). Its labels are the
+expert's path, target speed and planned waypoints, so a route's last decisions are kept and
+a route the learner failed keeps its samples: those states are what the round is for. The
+launch filter and the standing-collision filter apply as above. One dataset folder holds
+one learner's routes (or the expert's).
+
 Storage: each route's shard is written to a temporary file and renamed, and ``index.json``
 (also atomic) lists every route done, kept or not. A killed collection resumes with the
 routes not in the index; a shard without an index entry is redone, so no sample is lost or
