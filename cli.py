@@ -126,6 +126,7 @@ def cmd_dagger(args: argparse.Namespace) -> int:
 
 def cmd_train_bc(args: argparse.Namespace) -> int:
     from plantrl.il_pretrain.bc import BCConfig, train_bc
+    from plantrl.policies import checkpoint
 
     cfg = BCConfig(
         preset=args.preset,
@@ -137,9 +138,7 @@ def cmd_train_bc(args: argparse.Namespace) -> int:
     overrides = {
         k: v for k, v in (("representation", args.representation), ("generator", args.generator)) if v
     }
-    init = Path(args.init) if args.init else None
-    if init is not None and init.is_dir():
-        init = init / "model.pt"
+    init = checkpoint.resolve(Path(args.init)) if args.init else None
     result = train_bc([Path(d) for d in args.data], Path(args.out), cfg, model_overrides=overrides, init=init)
     print(json.dumps({k: round(v, 4) if isinstance(v, float) else v for k, v in result.items()}))
     print(f"wrote {args.out}/model.pt, {args.out}/config.json, {args.out}/tb/")

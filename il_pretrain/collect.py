@@ -204,10 +204,11 @@ def collect(
 ) -> dict[str, Any]:
     """Record a suite split into ``out_dir``; with ``learner`` (a PlanT checkpoint or BC run
     folder) the learner drives and the expert labels (one DAgger round)."""
+    learner_key = None
     if learner is not None:
-        learner = Path(learner) / "model.pt" if Path(learner).is_dir() else Path(learner)
-        if not learner.is_file():
-            raise FileNotFoundError(f"--learner {learner}: no PlanT checkpoint there")
+        from plantrl.policies import checkpoint  # torch: only when a model drives
+
+        learner_key = str(checkpoint.resolve(learner))
     if split == "probe":
         raise ValueError("probe seeds are for the insight probes only, never for data collection")
     pairs = get_suite(suite).pairs(split)
@@ -219,13 +220,9 @@ def collect(
         tmp.unlink()  # left by a kill mid-write
     index = read_index(out_dir)
     done = {r.get("learner") for r in index["routes"].values()}
-    if done and done != {str(learner) if learner else None}:
+    if done and done != {learner_key}:
         raise ValueError(f"{out_dir}: holds routes driven by {sorted(map(str, done))}; use a new --out")
-    todo = [
-        (s, seed, str(learner) if learner else None)
-        for s, seed in pairs
-        if shard_name(s, seed) not in index["routes"]
-    ]
+    todo = [(s, seed, learner_key) for s, seed in pairs if shard_name(s, seed) not in index["routes"]]
     start = time.perf_counter()
     new_samples = 0
     with tqdm(total=len(pairs), initial=len(pairs) - len(todo), desc="collect", unit="route") as bar:

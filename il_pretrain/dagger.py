@@ -25,7 +25,6 @@ Every stage resumes (train-bc and collect do), so a killed run continues where i
 from __future__ import annotations
 
 import dataclasses
-import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -98,7 +97,5 @@ def train_dagger(
         log["stages"].append(stage)
         atomic.write_json(log_path, log)
     final = run_dir / f"round_{len(cfg.stage_budgets()) - 1}" / "model.pt"
-    tmp = run_dir / ".model.pt.tmp"
-    shutil.copyfile(final, tmp)
-    tmp.replace(run_dir / "model.pt")
+    atomic.write_bytes(run_dir / "model.pt", final.read_bytes())
     return log

@@ -38,6 +38,15 @@ def save(path: Path, model: PlanT, meta: dict[str, Any] | None = None) -> Path:
     return atomic.write_bytes(Path(path), buf.getvalue())
 
 
+def resolve(path: Path) -> Path:
+    """A run folder (its ``model.pt``) or a checkpoint file, which must exist."""
+    path = Path(path)
+    ckpt = path / "model.pt" if path.is_dir() else path
+    if not ckpt.exists():
+        raise FileNotFoundError(f"{ckpt}: no PlanT checkpoint (train one with plantrl train-bc --out {path})")
+    return ckpt
+
+
 def load(path: Path, expect: ModelConfig | None = None) -> tuple[PlanT, dict[str, Any]]:
     path = Path(path)
     try:

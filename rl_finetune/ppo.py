@@ -301,12 +301,6 @@ def evaluate_policy_file(
 
 
 # ---------------------------------------------------------------------------- entry
-def resolve_checkpoint(init: Path) -> Path:
-    init = Path(init)
-    path = init / "model.pt" if init.is_dir() else init
-    if not path.exists():
-        raise FileNotFoundError(f"{path}: no PlanT checkpoint (train one with plantrl train-bc --out {init})")
-    return path
 
 
 def make_vec_env(cfg: FinetuneConfig) -> VecEnv:
@@ -324,7 +318,7 @@ def finetune(init: Path, out: Path, cfg: FinetuneConfig, progress_bar: bool = Tr
     torch.set_num_threads(cfg.torch_threads)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    ckpt = resolve_checkpoint(init)
+    ckpt = checkpoint.resolve(init)
     config_path, zip_path = out / "config.json", out / "ppo.zip"
     resolved = json.loads(json.dumps({"init": str(ckpt), "finetune": cfg.to_dict()}))
     if config_path.exists():

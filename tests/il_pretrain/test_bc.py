@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -109,7 +110,8 @@ def test_train_bc_writes_a_run_and_resumes_on_the_same_curve_after_a_kill(
 def test_a_time_budget_below_one_epoch_trains_part_of_one_and_saves_it(dataset: Path, tmp_path: Path) -> None:
     # tiny steps take milliseconds: a 0.02 s budget fits a few steps, not the ~16 of an epoch
     out = train_bc(dataset, tmp_path / "part", BCConfig(preset="tiny", batch_size=32, budget_min=0.02 / 60))
-    steps_per_epoch = math.ceil(json_load(tmp_path / "part" / "config.json")["train_samples"] / 32)
+    resolved = json.loads((tmp_path / "part" / "config.json").read_text())
+    steps_per_epoch = math.ceil(resolved["train_samples"] / 32)
     assert 1 <= out["steps"] < steps_per_epoch and out["epochs"] < 1
     assert (tmp_path / "part" / "model.pt").exists()  # saved at the run's end, not only per epoch
 
@@ -121,14 +123,8 @@ def test_init_starts_from_a_checkpoints_weights(dataset: Path, tmp_path: Path) -
     init = tmp_path / "a" / "model.pt"
     cont = train_bc(dataset, tmp_path / "b", BCConfig(preset="tiny", epochs=2, batch_size=32), init=init)
     fresh = train_bc(dataset, tmp_path / "c", BCConfig(preset="tiny", epochs=2, batch_size=32))
-    assert json_load(tmp_path / "b" / "config.json")["init"] == str(init)
+    assert json.loads((tmp_path / "b" / "config.json").read_text())["init"] == str(init)
     # two more epochs from the first run's weights fit better than two from scratch
     assert cont["loss"] < min(first["loss"], fresh["loss"])
     with pytest.raises(checkpoint.CheckpointError, match="another model config"):
         train_bc(dataset, tmp_path / "d", BCConfig(preset="quick", epochs=1), init=init)
-
-
-def json_load(path: Path) -> dict:
-    import json
-
-    return json.loads(path.read_text())
