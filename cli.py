@@ -102,6 +102,21 @@ def cmd_dataset(args: argparse.Namespace) -> int:
     return 0
 
 
+def _model_overrides(args: argparse.Namespace) -> dict[str, str]:
+    """The model flags given on the command line; the rest come from the preset."""
+    names = ("representation", "generator", "path_base")
+    return {k: getattr(args, k) for k in names if getattr(args, k, "")}
+
+
+def _add_path_base(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--path-base",
+        default="",
+        choices=("", "none", "route", "route_shape"),
+        help="what the path head adds to: none, route or route_shape (default: the preset's)",
+    )
+
+
 def cmd_dagger(args: argparse.Namespace) -> int:
     from plantrl.il_pretrain.bc import BCConfig
     from plantrl.il_pretrain.dagger import DAggerConfig, train_dagger
@@ -109,11 +124,12 @@ def cmd_dagger(args: argparse.Namespace) -> int:
     cfg = DAggerConfig(
         rounds=args.rounds,
         budget_min=args.budget_min,
-        first_share=args.first_share if args.rounds > 0 else 1.0,
+        first_share=args.first_share,
         routes=args.routes,
         workers=args.workers,
     )
-    log = train_dagger(Path(args.data), Path(args.out), BCConfig(preset=args.preset, seed=args.seed), cfg)
+    bc = BCConfig(preset=args.preset, seed=args.seed)
+    log = train_dagger(Path(args.data), Path(args.out), bc, cfg, model_overrides=_model_overrides(args))
     for stage in log["stages"]:
         t = stage["train"]
         print(
@@ -135,11 +151,10 @@ def cmd_train_bc(args: argparse.Namespace) -> int:
         seed=args.seed,
         batch_size=args.batch_size,
     )
-    overrides = {
-        k: v for k, v in (("representation", args.representation), ("generator", args.generator)) if v
-    }
     init = checkpoint.resolve(Path(args.init)) if args.init else None
-    result = train_bc([Path(d) for d in args.data], Path(args.out), cfg, model_overrides=overrides, init=init)
+    result = train_bc(
+        [Path(d) for d in args.data], Path(args.out), cfg, model_overrides=_model_overrides(args), init=init
+    )
     print(json.dumps({k: round(v, 4) if isinstance(v, float) else v for k, v in result.items()}))
     print(f"wrote {args.out}/model.pt, {args.out}/config.json, {args.out}/tb/")
     return 0
@@ -307,6 +322,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--generator", default="", help="single_gru, multi_gru or multi_linear (default: the preset's)"
     )
+    _add_path_base(p)
     p.set_defaults(fn=cmd_train_bc)
 
     p = sub.add_parser(
@@ -321,6 +337,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--routes", type=int, default=None, help="train routes driven per round (default all)")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--seed", type=int, default=0)
+    _add_path_base(p)
     p.set_defaults(fn=cmd_dagger)
 
     p = sub.add_parser("finetune", help="PPO fine-tuning of a BC run (stable-baselines3), resumable")

@@ -94,7 +94,6 @@ def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
     dagger_cfg = DAggerConfig(
         rounds=p.dagger_rounds,
         budget_min=p.bc_budget_min,
-        first_share=0.4 if p.dagger_rounds else 1.0,
         routes=p.collect_routes,
         workers=p.workers,
     )

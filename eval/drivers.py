@@ -42,13 +42,14 @@ class PlanTDriver:
     """A PlanT checkpoint driving from the observation tokens alone."""
 
     def __init__(self, name: str, checkpoint_path: Path) -> None:
+        """``checkpoint_path``: a checkpoint file or a run folder holding ``model.pt``."""
         import torch
 
         from plantrl.policies import checkpoint
 
         self.name = name
         torch.set_num_threads(1)  # batch 1 gains nothing from more; evaluation runs in parallel workers
-        self.model, self.meta = checkpoint.load(checkpoint_path)
+        self.model, self.meta = checkpoint.load(checkpoint.resolve(checkpoint_path))
         self.model.eval()
         self._torch = torch
 
@@ -92,5 +93,5 @@ def make_driver(spec: str) -> Driver:
     for prefix in ("bc:", "ppo:"):
         if spec.startswith(prefix):
             path = Path(spec[len(prefix) :])
-            return PlanTDriver(spec, path / "model.pt" if path.is_dir() else path)
+            return PlanTDriver(spec, path)
     raise ValueError(f"unknown driver {spec!r}; known: expert, lane-follower, bc:RUN, ppo:RUN")

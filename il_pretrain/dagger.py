@@ -25,6 +25,7 @@ Every stage resumes (train-bc and collect do), so a killed run continues where i
 from __future__ import annotations
 
 import dataclasses
+import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,7 +40,7 @@ from plantrl.il_pretrain.collect import collect
 class DAggerConfig:
     rounds: int = 2
     budget_min: float = 30.0  # training minutes over all stages
-    first_share: float = 0.4  # of the budget for BC on the expert data alone
+    first_share: float = 0.4  # of the budget for BC on the expert data alone (all of it with 0 rounds)
     suite: str = "short"
     split: str = "train"
     routes: int | None = None  # the first N routes of the split per round (None: all)
@@ -48,8 +49,6 @@ class DAggerConfig:
     def __post_init__(self) -> None:
         if self.rounds < 0 or self.budget_min <= 0 or not 0 < self.first_share <= 1:
             raise ValueError("DAggerConfig: rounds >= 0, budget_min > 0 and first_share in (0, 1]")
-        if self.rounds == 0 and self.first_share != 1:
-            raise ValueError("DAggerConfig: with 0 rounds, first_share must be 1")
 
     def stage_budgets(self) -> list[float]:
         if self.rounds == 0:
@@ -69,6 +68,9 @@ def train_dagger(
     run_dir.mkdir(parents=True, exist_ok=True)
     log_path = run_dir / "dagger.json"
     log: dict[str, Any] = {"dagger": dataclasses.asdict(cfg), "bc": dataclasses.asdict(bc), "stages": []}
+    # seconds that earlier sessions spent on the stages they finished: a resume adds to them
+    earlier = json.loads(log_path.read_text())["stages"] if log_path.exists() else []
+    spent = {(s["round"], key): s[key] for s in earlier for key in ("collect_s", "train_s") if key in s}
     datasets = [Path(expert_data)]
     for k, budget in enumerate(cfg.stage_budgets()):
         stage: dict[str, Any] = {"round": k, "budget_min": budget}
@@ -81,7 +83,7 @@ def train_dagger(
             stage["collect"] = collect(
                 cfg.suite, cfg.split, data_dir, workers=cfg.workers, limit=cfg.routes, learner=learner
             )
-            stage["collect_s"] = time.perf_counter() - t0
+            stage["collect_s"] = spent.get((k, "collect_s"), 0.0) + time.perf_counter() - t0
             datasets.append(data_dir)
             init = learner
         print(f"[dagger] round {k}: train-bc on {len(datasets)} dataset(s), {budget:.1f} min", flush=True)
@@ -93,7 +95,8 @@ def train_dagger(
             model_overrides=model_overrides,
             init=init,
         )
-        stage["train_s"] = time.perf_counter() - t0  # a resumed stage counts only this session
+        # a stage killed before it finished loses the time of that try
+        stage["train_s"] = spent.get((k, "train_s"), 0.0) + time.perf_counter() - t0
         log["stages"].append(stage)
         atomic.write_json(log_path, log)
     final = run_dir / f"round_{len(cfg.stage_budgets()) - 1}" / "model.pt"

@@ -15,6 +15,8 @@ steering, 8 waypoints for speed; the default). Generators: ``single_gru`` (one t
 initialises a GRUCell, points autoregressive), ``multi_gru`` (a GRU over one query token
 per point), ``multi_linear`` (one query token per point, a Linear to a delta, deltas summed;
 the default). A forecasting head classifies every object's pose and speed 0.25 s later.
+``path_base`` adds the path head's points to nothing (the paper's head, the default), to
+the route centreline, or to the route's shape moved to start at the ego.
 
 The encoder is written out (pre-norm blocks) so the last layer's attention weights can be
 returned: PyTorch's fused encoder path does not give them.
@@ -30,10 +32,12 @@ from torch import nn
 
 from plantrl.envs.actors import ObjectClass
 from plantrl.envs.controllers import N_PATH, N_WAYPOINTS
+from plantrl.envs.observation import ROUTE_START, ROUTE_STEP
 from plantrl.envs.route import SPEED_LIMITS_KMH
 
 REPRESENTATIONS = ("WPS", "PATH", "P+WP")
 GENERATORS = ("single_gru", "multi_gru", "multi_linear")
+PATH_BASES = ("none", "route", "route_shape")
 SPEED_BINS = (0.0, 4.0, 8.0, 10.0, 13.89, 16.0, 17.78, 20.0)  # m/s, PATH's two-hot classifier
 TOKEN_CLASSES = (
     ObjectClass.VEHICLE,
@@ -68,12 +72,18 @@ class ModelConfig:
     map_token: bool = False
     map_width: int = 32  # channels of the map encoder's first stage (ResNet-18: 64)
     forecast: bool = True
+    # What the path head's points are added to (PATH_BASES): nothing (the paper's head), the
+    # route centreline, or the route's shape moved to start at the ego. See docs/plant.md,
+    # "What the path head adds to".
+    path_base: str = "none"
 
     def __post_init__(self) -> None:
         if self.representation not in REPRESENTATIONS:
             raise ValueError(
                 f"ModelConfig.representation must be one of {REPRESENTATIONS}, got {self.representation!r}"
             )
+        if self.path_base not in PATH_BASES:
+            raise ValueError(f"ModelConfig.path_base must be one of {PATH_BASES}, got {self.path_base!r}")
         if self.generator not in GENERATORS:
             raise ValueError(f"ModelConfig.generator must be one of {GENERATORS}, got {self.generator!r}")
         if self.hidden % self.heads:
@@ -303,6 +313,11 @@ class PlanT(nn.Module):
         k = 0
         if self.path_head is not None:
             out["path"] = self.path_head(q[:, k : k + self.path_head.tokens])
+            if self.cfg.path_base != "none":
+                base = route_at_path_stations(obs["route"].float())
+                if self.cfg.path_base == "route_shape":
+                    base = base - base[:, :1]
+                out["path"] = out["path"] + base
             k += self.path_head.tokens
         if self.wp_head is not None:
             out["waypoints"] = self.wp_head(q[:, k : k + self.wp_head.tokens])
@@ -323,6 +338,23 @@ class PlanT(nn.Module):
             # how much the plan queries attend to each object token, averaged over queries
             out["object_attention"] = weights[:, : self.n_query, self.object_offset :].mean(dim=1)
         return out
+
+
+def route_at_path_stations(route: torch.Tensor) -> torch.Tensor:
+    """The route token's centreline (B, N_ROUTE, 2), points ROUTE_STEP apart from
+    ROUTE_START ahead, read at the path's stations (B, N_PATH, 2): 1 m apart from the ego's
+    projection on the route. Linear between points; before the first, the parabola through
+    the first three (a chord would cut 0.1 m inside a 45 m bend)."""
+    j = (torch.arange(N_PATH, dtype=route.dtype, device=route.device) - ROUTE_START) / ROUTE_STEP
+    lo = j.floor().clamp(0, route.shape[1] - 2)
+    t = (j - lo).view(1, -1, 1)
+    lo_i = lo.long()
+    a, b = route[:, lo_i], route[:, lo_i + 1]
+    linear = a + t * (b - a)
+    u = j.view(1, -1, 1)  # Lagrange weights of route points 0, 1, 2 at index u
+    r0, r1, r2 = route[:, None, 0], route[:, None, 1], route[:, None, 2]
+    parabola = r0 * (u - 1) * (u - 2) / 2 - r1 * u * (u - 2) + r2 * u * (u - 1) / 2
+    return torch.where(u < 0, parabola, linear)
 
 
 def trim_padding(batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:

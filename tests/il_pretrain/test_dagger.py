@@ -34,12 +34,13 @@ def test_a_dagger_round_collects_with_the_last_model_and_fine_tunes_it(tmp_path:
     again = train_dagger(tmp_path / "expert", run, BCConfig(preset="tiny", batch_size=32), cfg)
     assert again["stages"][1]["collect"]["new_samples"] == 0
     assert again["stages"][1]["train"]["steps"] == log["stages"][1]["train"]["steps"]
+    for before, after in zip(log["stages"], again["stages"], strict=True):  # time spent is kept
+        assert after["train_s"] >= before["train_s"]
+    assert again["stages"][1]["collect_s"] >= log["stages"][1]["collect_s"]
 
 
 def test_stage_budgets_add_up_and_bad_configs_are_refused() -> None:
     assert DAggerConfig(rounds=2, budget_min=30, first_share=0.4).stage_budgets() == pytest.approx([12, 9, 9])
-    assert DAggerConfig(rounds=0, first_share=1.0).stage_budgets() == [30.0]
-    with pytest.raises(ValueError):
-        DAggerConfig(rounds=0)
+    assert DAggerConfig(rounds=0).stage_budgets() == [30.0]  # BC alone gets the whole budget
     with pytest.raises(ValueError):
         DAggerConfig(first_share=0)

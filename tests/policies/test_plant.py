@@ -8,7 +8,14 @@ import pytest
 import torch
 
 from plantrl.policies import checkpoint
-from plantrl.policies.plant import GENERATORS, REPRESENTATIONS, PlanT, path_from_waypoints, preset
+from plantrl.policies.plant import (
+    GENERATORS,
+    REPRESENTATIONS,
+    PlanT,
+    path_from_waypoints,
+    preset,
+    route_at_path_stations,
+)
 
 
 def _obs(b: int = 3, n: int = 40, seed: int = 0) -> dict[str, torch.Tensor]:
@@ -82,3 +89,42 @@ def test_checkpoint_round_trip_and_clear_errors(tmp_path: Path) -> None:
         checkpoint.load(tmp_path / "none.pt")
     with pytest.raises(ValueError, match="representation"):
         preset("tiny", representation="SPLINE")
+
+
+def _arc(s: torch.Tensor, radius: float = 45.0) -> torch.Tensor:
+    """Points at arc lengths ``s`` of a right-hand bend starting at the ego."""
+    a = s / radius
+    return torch.stack([radius * torch.sin(a), -radius * (1 - torch.cos(a))], -1)
+
+
+def test_route_at_path_stations_reads_the_route_1_m_apart_from_the_ego() -> None:
+    route = _arc(2.5 + torch.arange(20, dtype=torch.float32))[None]  # the observation's layout
+    stations = route_at_path_stations(route)[0]
+    exact = _arc(torch.arange(20, dtype=torch.float32))
+    assert torch.allclose(stations[3:], exact[3:], atol=0.01)  # between route points
+    assert torch.allclose(stations[:3], exact[:3], atol=0.01)  # extrapolated behind the first
+
+
+@pytest.mark.parametrize("base", ["route", "route_shape"])
+def test_the_path_head_adds_to_its_base(base: str) -> None:
+    torch.manual_seed(0)
+    obs = _obs()
+    on, off = PlanT(preset("tiny", path_base=base)).eval(), PlanT(preset("tiny")).eval()
+    off.load_state_dict(on.state_dict())
+    assert off.cfg.path_base == "none"
+    stations = route_at_path_stations(obs["route"])
+    expected = stations if base == "route" else stations - stations[:, :1]
+    with torch.no_grad():
+        assert torch.allclose(on(obs)["path"] - off(obs)["path"], expected, atol=1e-5)
+        # a head that says nothing: "route" goes back to the route, "route_shape" keeps the
+        # ego's offset from it
+        assert on.path_head is not None
+        on.path_head.out.weight.zero_()
+        on.path_head.out.bias.zero_()
+        shifted = dict(obs, route=obs["route"] + torch.tensor([0.0, 1.5]))
+        gap = on(shifted)["path"] - on(obs)["path"]
+        assert torch.allclose(
+            gap[..., 1], torch.full_like(gap[..., 1], 1.5 if base == "route" else 0.0), atol=1e-5
+        )
+    with pytest.raises(ValueError, match="path_base"):
+        preset("tiny", path_base="lane")
