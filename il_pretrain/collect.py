@@ -253,6 +253,12 @@ def collect(
     }
 
 
+def read_shard(path: Path) -> dict[str, np.ndarray]:
+    """One route's sample arrays (its ``meta`` left out)."""
+    with np.load(path) as z:
+        return {key: z[key] for key in z.files if key != "meta"}
+
+
 def load_shards(out_dir: Path | list[Path]) -> dict[str, np.ndarray]:
     """Every kept sample of one dataset or several (an expert set and its DAgger rounds),
     concatenated, with ``seed`` and ``scenario_id`` (numbered over all of them)."""
@@ -270,14 +276,13 @@ def load_shards(out_dir: Path | list[Path]) -> dict[str, np.ndarray]:
         for name, r in sorted(index["routes"].items()):
             if not r["samples"]:
                 continue
-            with np.load(d / "shards" / name) as z:
-                n = int(z["step"].shape[0])
-                for key in z.files:
-                    if key != "meta":
-                        parts.setdefault(key, []).append(z[key])
-                parts.setdefault("seed", []).append(np.full(n, r["seed"], np.int64))
-                scenario_id = scenarios.index(r["scenario"])
-                parts.setdefault("scenario_id", []).append(np.full(n, scenario_id, np.int64))
+            shard = read_shard(d / "shards" / name)
+            n = int(shard["step"].shape[0])
+            for key, value in shard.items():
+                parts.setdefault(key, []).append(value)
+            parts.setdefault("seed", []).append(np.full(n, r["seed"], np.int64))
+            scenario_id = scenarios.index(r["scenario"])
+            parts.setdefault("scenario_id", []).append(np.full(n, scenario_id, np.int64))
     if not parts:
         raise ValueError(f"{', '.join(map(str, dirs))}: the dataset holds no samples")
     return {k: np.concatenate(v) for k, v in parts.items()}

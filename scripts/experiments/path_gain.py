@@ -18,7 +18,7 @@ import numpy as np
 import torch
 
 from plantrl.il_pretrain.bc import to_tensors
-from plantrl.il_pretrain.collect import read_index
+from plantrl.il_pretrain.collect import read_index, read_shard
 from plantrl.policies import checkpoint
 
 SHIFTS_M = (-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5)
@@ -36,10 +36,8 @@ def frames(data_dir: Path, scenario: str, routes: int = 6, every: int = 7, most:
         raise SystemExit(f"{data_dir}: no samples of scenario {scenario!r}")
     parts: dict[str, list[np.ndarray]] = {}
     for name in names:
-        with np.load(data_dir / "shards" / name) as z:
-            for key in z.files:
-                if key != "meta":
-                    parts.setdefault(key, []).append(z[key])
+        for key, value in read_shard(data_dir / "shards" / name).items():
+            parts.setdefault(key, []).append(value)
     data = {k: np.concatenate(v) for k, v in parts.items()}
     pick = np.arange(0, data["step"].shape[0], every)[:most]
     return to_tensors({k: v[pick] for k, v in data.items()})
