@@ -104,16 +104,24 @@ def cmd_dataset(args: argparse.Namespace) -> int:
 
 def _model_overrides(args: argparse.Namespace) -> dict[str, str]:
     """The model flags given on the command line; the rest come from the preset."""
-    names = ("representation", "generator", "path_base")
+    names = ("representation", "generator", "path_base", "object_range")
     return {k: getattr(args, k) for k in names if getattr(args, k, "")}
 
 
-def _add_path_base(p: argparse.ArgumentParser) -> None:
+def _add_model_flags(p: argparse.ArgumentParser) -> None:
+    # The choices copy policies.plant.PATH_BASES and envs.observation.OBJECT_RANGES: importing
+    # those would load torch at every CLI start. ModelConfig checks the names again.
     p.add_argument(
         "--path-base",
         default="",
         choices=("", "none", "route", "route_shape"),
         help="what the path head adds to: none, route or route_shape (default: the preset's)",
+    )
+    p.add_argument(
+        "--object-range",
+        default="",
+        choices=("", "ellipse", "circle30"),
+        help="objects the model sees: PlanT 2.0's ellipse or the original 30 m circle (default: ellipse)",
     )
 
 
@@ -322,7 +330,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--generator", default="", help="single_gru, multi_gru or multi_linear (default: the preset's)"
     )
-    _add_path_base(p)
+    _add_model_flags(p)
     p.set_defaults(fn=cmd_train_bc)
 
     p = sub.add_parser(
@@ -337,7 +345,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--routes", type=int, default=None, help="train routes driven per round (default all)")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--seed", type=int, default=0)
-    _add_path_base(p)
+    _add_model_flags(p)
     p.set_defaults(fn=cmd_dagger)
 
     p = sub.add_parser("finetune", help="PPO fine-tuning of a BC run (stable-baselines3), resumable")

@@ -20,6 +20,7 @@ ahead, 50 m to the sides and back) or the original PlanT's 30 m circle.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from gymnasium import spaces
@@ -39,6 +40,9 @@ NO_COLLISION_YET = 1000.0  # s, time_since_collision before the first collision
 OBJECT_BOUND = 1000.0
 
 
+OBJECT_RANGES = ("ellipse", "circle30")  # PlanT 2.0's, the original PlanT's
+
+
 @dataclass(frozen=True)
 class ObservationConfig:
     max_objects: int = 40
@@ -49,9 +53,9 @@ class ObservationConfig:
     def __post_init__(self) -> None:
         if self.max_objects < 1:
             raise ValueError(f"ObservationConfig.max_objects must be >= 1, got {self.max_objects}")
-        if self.object_range not in ("ellipse", "circle30"):
+        if self.object_range not in OBJECT_RANGES:
             raise ValueError(
-                f"ObservationConfig.object_range must be 'ellipse' or 'circle30', got {self.object_range!r}"
+                f"ObservationConfig.object_range must be one of {OBJECT_RANGES}, got {self.object_range!r}"
             )
 
 
@@ -74,8 +78,11 @@ def observation_space(cfg: ObservationConfig) -> spaces.Dict:
     return spaces.Dict(d)
 
 
-def in_range(xy: np.ndarray, object_range: str) -> np.ndarray:
-    x, y = xy[:, 0], xy[:, 1]
+def in_range(xy: Any, object_range: str) -> Any:
+    """Whether each point (..., 2) in the ego frame lies in the planner's range. Written with
+    operators numpy arrays and torch tensors share, so the model can apply a narrower range
+    to tokens from a wider one (``ModelConfig.object_range``)."""
+    x, y = xy[..., 0], xy[..., 1]
     if object_range == "circle30":
         return x * x + y * y <= 30.0**2
     ahead = (x > 0) & ((x / 2) ** 2 + y * y <= 50.0**2)

@@ -148,7 +148,7 @@ def bc_losses(
         target = two_hot(batch["target_speed"])
         terms["speed_ce"] = -(target * torch.log_softmax(out["speed_logits"], -1)).sum(-1).mean()
     if model.cfg.forecast:
-        mask = batch["forecast_mask"]
+        mask = batch["forecast_mask"] * model.object_visible(batch)  # no forecast of unseen objects
         ce = torch.zeros((), dtype=mask.dtype)
         for k, (name, (n, lo, hi)) in enumerate(FORECAST_BINS.items()):
             target = bin_index(batch["forecast"][..., k], n, lo, hi)

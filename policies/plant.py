@@ -32,7 +32,7 @@ from torch import nn
 
 from plantrl.envs.actors import ObjectClass
 from plantrl.envs.controllers import N_PATH, N_WAYPOINTS
-from plantrl.envs.observation import ROUTE_START, ROUTE_STEP
+from plantrl.envs.observation import OBJECT_RANGES, ROUTE_START, ROUTE_STEP, in_range
 from plantrl.envs.route import SPEED_LIMITS_KMH
 
 REPRESENTATIONS = ("WPS", "PATH", "P+WP")
@@ -76,6 +76,10 @@ class ModelConfig:
     # route centreline, or the route's shape moved to start at the ego. See docs/plant.md,
     # "What the path head adds to".
     path_base: str = "none"
+    # The objects the model may see (envs.observation.OBJECT_RANGES). The env always sends
+    # PlanT 2.0's ellipse; "circle30" masks every token beyond 30 m, for the paper's
+    # ablation with the original PlanT's range, in training and driving alike.
+    object_range: str = "ellipse"
 
     def __post_init__(self) -> None:
         if self.representation not in REPRESENTATIONS:
@@ -84,6 +88,10 @@ class ModelConfig:
             )
         if self.path_base not in PATH_BASES:
             raise ValueError(f"ModelConfig.path_base must be one of {PATH_BASES}, got {self.path_base!r}")
+        if self.object_range not in OBJECT_RANGES:
+            raise ValueError(
+                f"ModelConfig.object_range must be one of {OBJECT_RANGES}, got {self.object_range!r}"
+            )
         if self.generator not in GENERATORS:
             raise ValueError(f"ModelConfig.generator must be one of {GENERATORS}, got {self.generator!r}")
         if self.hidden % self.heads:
@@ -271,7 +279,7 @@ class PlanT(nn.Module):
         for k, c in enumerate(TOKEN_CLASSES):
             mask = (cls == int(c)).unsqueeze(-1)
             tokens = tokens + mask * self.object_embed[k](objects)
-        pad_objects = ~torch.isin(cls, torch.tensor([int(c) for c in TOKEN_CLASSES], device=cls.device))
+        pad_objects = ~self.object_visible(obs)
         route = self.route_embed(obs["route"].float().reshape(b, -1) / ROUTE_SCALE).unsqueeze(1)
         speed = self.speed_embed(obs["speed_limit"].long().reshape(b)).unsqueeze(1)
         parts = [self.query.expand(b, -1, -1) + self.type_embed.weight[0]]
@@ -286,6 +294,14 @@ class PlanT(nn.Module):
         ]
         pads += [torch.zeros(b, 2, dtype=torch.bool, device=cls.device), pad_objects]
         return torch.cat(parts, dim=1), torch.cat(pads, dim=1)
+
+    def object_visible(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
+        """(B, N) bool: the object tokens the model reads (a real class, and in its range)."""
+        cls = obs["object_class"].long()
+        visible = torch.isin(cls, torch.tensor([int(c) for c in TOKEN_CLASSES], device=cls.device))
+        if self.cfg.object_range != "ellipse":  # the env's own range: nothing more to mask
+            visible &= in_range(obs["objects"][..., :2].float(), self.cfg.object_range)
+        return visible
 
     @property
     def object_offset(self) -> int:

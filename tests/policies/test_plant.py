@@ -128,3 +128,44 @@ def test_the_path_head_adds_to_its_base(base: str) -> None:
         )
     with pytest.raises(ValueError, match="path_base"):
         preset("tiny", path_base="lane")
+
+
+def test_circle30_masks_the_objects_beyond_30_m_in_plans_and_forecast_loss() -> None:
+    from plantrl.il_pretrain.bc import BCConfig, bc_losses
+
+    torch.manual_seed(0)
+    obs = _obs(b=1, n=4)
+    obs["object_class"] = torch.tensor([[1, 1, 0, 0]])  # two vehicles, then padding
+    obs["objects"][0, 0, :2] = torch.tensor([20.0, 0.0])
+    obs["objects"][0, 1, :2] = torch.tensor([45.0, 0.0])  # inside the ellipse, outside 30 m
+    near, far = PlanT(preset("tiny", object_range="circle30")).eval(), PlanT(preset("tiny")).eval()
+    far.load_state_dict(near.state_dict())
+
+    def moved(i: int) -> dict[str, torch.Tensor]:
+        objects = obs["objects"].clone()
+        objects[0, i, 3] += 5.0  # a different speed
+        return dict(obs, objects=objects)
+
+    with torch.no_grad():
+        assert torch.equal(near(moved(1))["waypoints"], near(obs)["waypoints"])
+        assert not torch.allclose(near(moved(0))["waypoints"], near(obs)["waypoints"])
+        assert not torch.allclose(far(moved(1))["waypoints"], far(obs)["waypoints"])
+    labels = {
+        "waypoints": torch.zeros(1, 8, 2),
+        "path": torch.zeros(1, 20, 2),
+        "target_speed": torch.zeros(1),
+        "forecast": torch.zeros(1, 4, 4),
+        "forecast_mask": torch.tensor([[1.0, 1.0, 0.0, 0.0]]),
+    }
+    batch = dict(obs, **labels)
+    other = dict(batch, forecast=batch["forecast"].clone())
+    other["forecast"][0, 1] = torch.tensor([30.0, 5.0, 1.0, 8.0])  # a label of the unseen object
+    with torch.no_grad():
+        loss = bc_losses(near, near(batch), batch, BCConfig())["forecast_ce"]
+        assert torch.equal(loss, bc_losses(near, near(other), other, BCConfig())["forecast_ce"])
+        assert not torch.equal(
+            bc_losses(far, far(batch), batch, BCConfig())["forecast_ce"],
+            bc_losses(far, far(other), other, BCConfig())["forecast_ce"],
+        )
+    with pytest.raises(ValueError, match="object_range"):
+        preset("tiny", object_range="circle50")
