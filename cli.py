@@ -108,6 +108,13 @@ def _model_overrides(args: argparse.Namespace) -> dict[str, str]:
     return {k: getattr(args, k) for k in names if getattr(args, k, "")}
 
 
+def _int_list(flag: str, text: str) -> tuple[int, ...]:
+    try:
+        return tuple(int(x) for x in text.split(",")) if text else ()
+    except ValueError:
+        raise SystemExit(f"{flag}: expected integers separated by commas, got {text!r}") from None
+
+
 def _add_model_flags(p: argparse.ArgumentParser) -> None:
     # The choices copy policies.plant.PATH_BASES and envs.observation.OBJECT_RANGES: importing
     # those would load torch at every CLI start. ModelConfig checks the names again.
@@ -135,6 +142,7 @@ def cmd_dagger(args: argparse.Namespace) -> int:
         first_share=args.first_share,
         routes=args.routes,
         workers=args.workers,
+        stage_steps=_int_list("--stage-steps", args.stage_steps),
     )
     bc = BCConfig(preset=args.preset, seed=args.seed)
     log = train_dagger(Path(args.data), Path(args.out), bc, cfg, model_overrides=_model_overrides(args))
@@ -156,6 +164,7 @@ def cmd_train_bc(args: argparse.Namespace) -> int:
         preset=args.preset,
         epochs=args.epochs,
         budget_min=args.budget_min,
+        steps=args.steps,
         seed=args.seed,
         batch_size=args.batch_size,
     )
@@ -323,6 +332,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True)
     p.add_argument("--preset", default="cpu", help="tiny, quick, cpu or paper")
     p.add_argument("--epochs", type=int, default=None, help="default: as many as fit in --budget-min")
+    p.add_argument("--steps", type=int, default=None, help="exact optimizer steps (over --epochs)")
     p.add_argument("--budget-min", type=float, default=25.0, help="training time budget in minutes")
     p.add_argument("--batch-size", type=int, default=128)
     p.add_argument("--seed", type=int, default=0)
@@ -345,6 +355,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--routes", type=int, default=None, help="train routes driven per round (default all)")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--stage-steps",
+        default="",
+        help="optimizer steps per stage instead of the budget, e.g. 1760,1084,1498 (BC, then each round)",
+    )
     _add_model_flags(p)
     p.set_defaults(fn=cmd_dagger)
 

@@ -55,6 +55,9 @@ class BCConfig:
     grad_clip: float = 1.0
     epochs: int | None = None  # None: as many as fit in the time budget
     budget_min: float = 25.0
+    # Exact optimizer steps, over epochs and the budget. The budget's step count comes from
+    # timing a few steps, so the same run may get 3 epochs or 4; fixed steps compare runs.
+    steps: int | None = None
     augment_prob: float = 0.5
     shift_m: float = 1.0
     yaw_deg: float = 5.0
@@ -67,8 +70,9 @@ class BCConfig:
     threads: int = 2
 
     def __post_init__(self) -> None:
-        if self.batch_size < 1 or (self.epochs is not None and self.epochs < 1) or self.budget_min <= 0:
-            raise ValueError("BCConfig: batch_size and epochs must be >= 1 and budget_min > 0")
+        counts = (self.batch_size, self.epochs or 1, self.steps or 1)
+        if min(counts) < 1 or self.budget_min <= 0:
+            raise ValueError("BCConfig: batch_size, epochs and steps must be >= 1 and budget_min > 0")
         if not 0 <= self.augment_prob <= 1 or not 0 < self.val_fraction < 1:
             raise ValueError("BCConfig: augment_prob must be in [0, 1] and val_fraction in (0, 1)")
 
@@ -230,7 +234,9 @@ def train_bc(
         torch.set_rng_state(state["torch_rng"])
         start_step = int(state["step"])
     else:
-        if cfg.epochs is not None:
+        if cfg.steps is not None:
+            total = cfg.steps
+        elif cfg.epochs is not None:
             total = cfg.epochs * steps_per_epoch
         else:
             total = _steps_for_budget(model, opt, data, train_idx, cfg, steps_per_epoch, gen)

@@ -45,10 +45,18 @@ class DAggerConfig:
     split: str = "train"
     routes: int | None = None  # the first N routes of the split per round (None: all)
     workers: int = 2
+    # Optimizer steps per stage (BC, then each round) instead of the timed budget, to repeat
+    # a run's step counts (its dagger.json lists them) on another seed or base.
+    stage_steps: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
         if self.rounds < 0 or self.budget_min <= 0 or not 0 < self.first_share <= 1:
             raise ValueError("DAggerConfig: rounds >= 0, budget_min > 0 and first_share in (0, 1]")
+        if self.stage_steps and (len(self.stage_steps) != self.rounds + 1 or min(self.stage_steps) < 1):
+            raise ValueError(
+                f"DAggerConfig.stage_steps needs {self.rounds + 1} counts >= 1 (BC and {self.rounds} "
+                f"rounds), got {self.stage_steps}"
+            )
 
     def stage_budgets(self) -> list[float]:
         if self.rounds == 0:
@@ -91,7 +99,9 @@ def train_dagger(
         stage["train"] = train_bc(
             list(datasets),
             run_dir / f"round_{k}",
-            dataclasses.replace(bc, budget_min=budget, epochs=None),
+            dataclasses.replace(
+                bc, budget_min=budget, epochs=None, steps=cfg.stage_steps[k] if cfg.stage_steps else None
+            ),
             model_overrides=model_overrides,
             init=init,
         )

@@ -37,6 +37,10 @@ def test_a_dagger_round_collects_with_the_last_model_and_fine_tunes_it(tmp_path:
     for before, after in zip(log["stages"], again["stages"], strict=True):  # time spent is kept
         assert after["train_s"] >= before["train_s"]
     assert again["stages"][1]["collect_s"] >= log["stages"][1]["collect_s"]
+    # fixed step counts instead of the timed budget
+    fixed = DAggerConfig(rounds=0, stage_steps=(5,), workers=1)
+    log = train_dagger(tmp_path / "expert", tmp_path / "fixed", BCConfig(preset="tiny", batch_size=32), fixed)
+    assert log["stages"][0]["train"]["steps"] == 5
 
 
 def test_stage_budgets_add_up_and_bad_configs_are_refused() -> None:
@@ -44,3 +48,5 @@ def test_stage_budgets_add_up_and_bad_configs_are_refused() -> None:
     assert DAggerConfig(rounds=0).stage_budgets() == [30.0]  # BC alone gets the whole budget
     with pytest.raises(ValueError):
         DAggerConfig(first_share=0)
+    with pytest.raises(ValueError, match="stage_steps needs 3 counts"):
+        DAggerConfig(rounds=2, stage_steps=(1760, 1084))
