@@ -70,7 +70,7 @@ class BCConfig:
     threads: int = 2
 
     def __post_init__(self) -> None:
-        counts = (self.batch_size, self.epochs or 1, self.steps or 1)
+        counts = [self.batch_size] + [n for n in (self.epochs, self.steps) if n is not None]
         if min(counts) < 1 or self.budget_min <= 0:
             raise ValueError("BCConfig: batch_size, epochs and steps must be >= 1 and budget_min > 0")
         if not 0 <= self.augment_prob <= 1 or not 0 < self.val_fraction < 1:

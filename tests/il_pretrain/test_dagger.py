@@ -50,3 +50,6 @@ def test_stage_budgets_add_up_and_bad_configs_are_refused() -> None:
         DAggerConfig(first_share=0)
     with pytest.raises(ValueError, match="stage_steps needs 3 counts"):
         DAggerConfig(rounds=2, stage_steps=(1760, 1084))
+    for bad in ({"steps": 0}, {"epochs": 0}):
+        with pytest.raises(ValueError, match="must be >= 1"):
+            BCConfig(**bad)  # type: ignore[arg-type]
