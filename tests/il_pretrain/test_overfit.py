@@ -93,7 +93,7 @@ def test_the_tiny_model_memorises_256_scenes_to_5_cm() -> None:
     torch.manual_seed(0)
     batch = scenes_whose_tokens_decide_the_labels(256)
     model = PlanT(preset("tiny"))
-    # Full batch, one-cycle lr up to 2e-2 (about a minute on 2 cores). Measured: 0.027 m here
+    # Full batch, one-cycle lr up to 2e-2 (about 80 s on 2 cores). Measured: 0.027 m here
     # and 0.035 m on the scenes of seed 1; 1500 steps give 0.057 m; a peak of 3e-3 needs
     # several times the steps.
     steps, lr = 2000, 2e-2
