@@ -268,8 +268,10 @@ class PlanT(nn.Module):
             )
         self.object_scale: torch.Tensor
         self.speed_bins: torch.Tensor
+        self.token_classes: torch.Tensor
         self.register_buffer("object_scale", torch.tensor(OBJECT_SCALE), persistent=False)
         self.register_buffer("speed_bins", torch.tensor(SPEED_BINS), persistent=False)
+        self.register_buffer("token_classes", torch.tensor([int(c) for c in TOKEN_CLASSES]), persistent=False)
 
     def embed(self, obs: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
         objects = obs["objects"].float() / self.object_scale
@@ -298,7 +300,7 @@ class PlanT(nn.Module):
     def object_visible(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
         """(B, N) bool: the object tokens the model reads (a real class, and in its range)."""
         cls = obs["object_class"].long()
-        visible = torch.isin(cls, torch.tensor([int(c) for c in TOKEN_CLASSES], device=cls.device))
+        visible = torch.isin(cls, self.token_classes)
         if self.cfg.object_range != "ellipse":  # the env's own range: nothing more to mask
             visible &= in_range(obs["objects"][..., :2].float(), self.cfg.object_range)
         return visible
