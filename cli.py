@@ -117,7 +117,8 @@ def _int_list(flag: str, text: str) -> tuple[int, ...]:
 
 def _add_model_flags(p: argparse.ArgumentParser) -> None:
     # The choices copy policies.plant.PATH_BASES and envs.observation.OBJECT_RANGES: importing
-    # those would load torch at every CLI start. ModelConfig checks the names again.
+    # those would load torch and highway-env at every CLI start. ModelConfig checks the names
+    # again.
     p.add_argument(
         "--path-base",
         default="",
