@@ -123,6 +123,11 @@ class EventTracker:
         self.pending_crash: list[tuple[float, float]] = []  # (collision t, odometer at it)
         self.collision_count = 0
 
+    @property
+    def crashed_unstopped(self) -> bool:
+        """A collision with the ego moving has not been followed by a stop yet."""
+        return bool(self.pending_crash)
+
     def unstopped_crashes(self) -> list[float]:
         """For collisions after which the ego has not stopped yet: metres driven since."""
         return [self.odometer - odo for _, odo in self.pending_crash]

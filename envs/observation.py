@@ -8,6 +8,10 @@
 - map (optional): (128, 128) class raster, 0.5 m/px, 64 m x 64 m centred on the ego, rows
   from front (row 0 = 32 m ahead) to back and columns from left to right; classes
   0 background, 1 road, 2 solid lane line, 3 broken lane line;
+- collided: (1,) 1.0 from a collision with the ego moving until the ego has stopped (below
+  0.1 m/s), else 0.0: the state in which driving on counts as post-crash driving. A car
+  knows it has crashed (its collision sensor says so); BC models never read it, a
+  fine-tuned PlanT with ``ModelConfig.crash_response`` does;
 - privileged (optional, for a critic only): ego_speed, time_since_collision, remaining_route.
 
 Visibility (FACTS.md): vehicles (parked too), static objects (cones, warning signs) at speed
@@ -68,6 +72,7 @@ def observation_space(cfg: ObservationConfig) -> spaces.Dict:
         "object_class": spaces.Box(0, len(ObjectClass) - 1, (n,), np.int64),
         "route": spaces.Box(-OBJECT_BOUND, OBJECT_BOUND, (N_ROUTE, 2), np.float32),
         "speed_limit": spaces.Box(0, 3, (1,), np.int64),
+        "collided": spaces.Box(0, 1, (1,), np.float32),
     }
     if cfg.map_raster:
         d["map"] = spaces.Box(0, 3, (MAP_SIZE, MAP_SIZE), np.uint8)
@@ -140,11 +145,13 @@ def observe(world: World, cfg: ObservationConfig, last_collision_t: float | None
     route = world.route
     s_now = world.route_s
     pts = route.sample(s_now + ROUTE_START + ROUTE_STEP * np.arange(N_ROUTE))
+    crashed = float(world.tracker is not None and world.tracker.crashed_unstopped)
     obs: dict[str, np.ndarray] = {
         "objects": np.clip(objects, -OBJECT_BOUND, OBJECT_BOUND),
         "object_class": classes,
         "route": np.clip(to_ego(pts, pos, heading), -OBJECT_BOUND, OBJECT_BOUND).astype(np.float32),
         "speed_limit": np.array([speed_limit_index(route.speed_limit_at(s_now))], np.int64),
+        "collided": np.array([crashed], np.float32),
     }
     if cfg.map_raster:
         obs["map"] = map_raster(world)

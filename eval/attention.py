@@ -13,9 +13,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from plantrl.policies.plant import PlanT, plan_vector
-
-INPUT_KEYS = ("objects", "object_class", "route", "speed_limit", "map")
+from plantrl.policies.plant import INPUT_KEYS, PlanT, plan_vector
 
 
 def _batch(obs: dict[str, Any]) -> dict[str, torch.Tensor]:

@@ -57,12 +57,10 @@ class PlanTDriver:
         return None
 
     def _run(self, obs: dict[str, Any], need_attention: bool = False) -> dict[str, Any]:
+        from plantrl.policies.plant import INPUT_KEYS
+
         torch = self._torch
-        batch = {
-            k: torch.as_tensor(np.asarray(obs[k]))[None]
-            for k in ("objects", "object_class", "route", "speed_limit", "map")
-            if k in obs
-        }
+        batch = {k: torch.as_tensor(np.asarray(obs[k]))[None] for k in INPUT_KEYS if k in obs}
         with torch.no_grad():
             return self.model(batch, need_attention=need_attention)
 

@@ -31,7 +31,7 @@ import torch
 from torch import nn
 
 from plantrl.envs.actors import ObjectClass
-from plantrl.envs.controllers import N_PATH, N_WAYPOINTS
+from plantrl.envs.controllers import N_PATH, N_WAYPOINTS, WAYPOINT_DT
 from plantrl.envs.observation import OBJECT_RANGES, ROUTE_START, ROUTE_STEP, in_range
 from plantrl.envs.route import SPEED_LIMITS_KMH
 
@@ -57,6 +57,8 @@ FORECAST_BINS = {
     "speed": (32, 0.0, 120 / 3.6),
 }
 GRU_HIDDEN = 64
+# what the model reads of an observation (``collided`` only with ``crash_response``)
+INPUT_KEYS = ("objects", "object_class", "route", "speed_limit", "map", "collided")
 
 
 @dataclass(frozen=True)
@@ -80,6 +82,9 @@ class ModelConfig:
     # PlanT 2.0's ellipse; "circle30" masks every token beyond 30 m, for the paper's
     # ablation with the original PlanT's range, in training and driving alike.
     object_range: str = "ellipse"
+    # A learned reaction to the ``collided`` observation (see ``crash_adjusted``): off for BC,
+    # whose expert data holds no post-crash driving; PPO fine-tuning turns it on.
+    crash_response: bool = False
 
     def __post_init__(self) -> None:
         if self.representation not in REPRESENTATIONS:
@@ -266,6 +271,9 @@ class PlanT(nn.Module):
             self.forecast_heads = nn.ModuleDict(
                 {k: nn.Linear(h, n) for k, (n, _, _) in FORECAST_BINS.items()}
             )
+        # m/s added to the plan's target speed while ``collided`` is set (floored at 0).
+        # It starts at 0, so the model plans exactly as without it until PPO moves it.
+        self.crash_speed_change = nn.Parameter(torch.zeros(1)) if cfg.crash_response else None
         self.object_scale: torch.Tensor
         self.speed_bins: torch.Tensor
         self.token_classes: torch.Tensor
@@ -351,11 +359,28 @@ class PlanT(nn.Module):
             out["path"] = path_from_waypoints(out["waypoints"])
         if "waypoints" not in out:
             out["waypoints"] = waypoints_from_path(out["path"], out["target_speed"])
+        if self.crash_speed_change is not None:
+            if "collided" not in obs:
+                raise KeyError("a PlanT with crash_response needs the 'collided' observation key")
+            out["waypoints"] = crash_adjusted(out["waypoints"], obs["collided"], self.crash_speed_change)
         if need_attention:
             assert weights is not None
             # how much the plan queries attend to each object token, averaged over queries
             out["object_attention"] = weights[:, : self.n_query, self.object_offset :].mean(dim=1)
         return out
+
+
+def crash_adjusted(waypoints: torch.Tensor, collided: torch.Tensor, change: torch.Tensor) -> torch.Tensor:
+    """Waypoints (B, 8, 2) scaled about the ego so that, where ``collided`` (B, 1) is set,
+    their target speed (PDM-Lite's: |wp[3] - wp[2]| x 4 Hz) becomes ``relu(v + change)``.
+    A scale rather than a shift, so that a large negative change plans a stop (all
+    waypoints at the ego) instead of a reversed plan that the controller reads as speed.
+    The path is left as it is: steering does not change. At ``change == 0`` the result is
+    the input, bit for bit."""
+    v = ((waypoints[:, 3] - waypoints[:, 2]).norm(dim=-1) / WAYPOINT_DT).clamp_min(1e-3)
+    scale = torch.relu(v + change) / v
+    scale = torch.where(collided.reshape(-1) > 0.5, scale, torch.ones_like(scale))
+    return waypoints * scale.view(-1, 1, 1)
 
 
 def route_at_path_stations(route: torch.Tensor) -> torch.Tensor:

@@ -37,10 +37,9 @@ from stable_baselines3.common.policies import ActorCriticPolicy
 from torch import nn
 
 from plantrl.envs.controllers import N_PATH, N_WAYPOINTS, WAYPOINT_DT
-from plantrl.policies.plant import ModelConfig, PlanT, plan_vector, trim_padding
+from plantrl.policies.plant import INPUT_KEYS, ModelConfig, PlanT, plan_vector, trim_padding
 
 SAMPLERS = ("plan", "speed_lateral")
-ACTOR_KEYS = ("objects", "object_class", "route", "speed_limit", "map")
 PRIVILEGED_KEYS = ("ego_speed", "time_since_collision", "remaining_route")
 LATERAL_POINT = 5  # path point (m ahead) whose lateral offset the low-dimensional sampler moves
 PATH_DIMS = 2 * N_PATH
@@ -170,21 +169,32 @@ class PlanTPolicy(ActorCriticPolicy):
         cfg = dataclasses.replace(ModelConfig(**self.plant_config), dropout=0.0)
         self.actor = PlanT(cfg)
         if self._bc_state is not None:
-            self.actor.load_state_dict(self._bc_state)
+            # a BC checkpoint has no crash response: that one parameter keeps its zero start
+            missing, unexpected = self.actor.load_state_dict(self._bc_state, strict=False)
+            if unexpected or set(missing) - {"crash_speed_change"}:
+                raise ValueError(
+                    f"the BC weights do not fit the policy's PlanT: missing {missing}, "
+                    f"unexpected {unexpected}"
+                )
         self.critic = copy.deepcopy(self.actor)
         self.reference = copy.deepcopy(self.actor).requires_grad_(False).eval()
         self.value_head = ValueHead(cfg.hidden, self._privileged)
         self.log_std = nn.Parameter(torch.full((2,), float(self.log_std_init)))
-        # one group each, so the training loop can give the critic a higher learning rate
-        # (SB3's update_learning_rate would set one lr for all groups)
+        # one group each, so the training loop can give the critic and the crash response
+        # their own learning rates (SB3's update_learning_rate would set one for all groups)
+        crash = [self.actor.crash_speed_change] if self.actor.crash_speed_change is not None else []
+        actor = [p for p in self.actor_parameters() if all(p is not c for c in crash)]
+        groups = [
+            {"params": actor, "name": "actor"},
+            {
+                "params": list(self.critic.parameters()) + list(self.value_head.parameters()),
+                "name": "critic",
+            },
+        ]
+        if crash:
+            groups.append({"params": crash, "name": "crash"})
         self.optimizer = self.optimizer_class(  # type: ignore[call-arg]
-            [
-                {"params": self.actor_parameters(), "name": "actor"},
-                {
-                    "params": list(self.critic.parameters()) + list(self.value_head.parameters()),
-                    "name": "critic",
-                },
-            ],
+            groups,
             lr=lr_schedule(1),
             **self.optimizer_kwargs,
         )
@@ -210,20 +220,27 @@ class PlanTPolicy(ActorCriticPolicy):
         return data
 
     @classmethod
-    def kwargs_from_checkpoint(cls, path: Any, **overrides: Any) -> dict[str, Any]:
-        """``policy_kwargs`` for PPO that build this policy from a PlanT checkpoint."""
+    def kwargs_from_checkpoint(
+        cls, path: Any, crash_response: bool | None = None, **overrides: Any
+    ) -> dict[str, Any]:
+        """``policy_kwargs`` for PPO that build this policy from a PlanT checkpoint;
+        ``crash_response`` (None: as the checkpoint has it) adds or drops the model's learned
+        reaction to ``collided`` (it starts at no reaction)."""
         from plantrl.policies import checkpoint
 
         model, _ = checkpoint.load(path)
+        config = dataclasses.asdict(model.cfg)
+        if crash_response is not None:
+            config["crash_response"] = crash_response
         return {
-            "plant_config": dataclasses.asdict(model.cfg),
+            "plant_config": config,
             "bc_state": model.state_dict(),
             **overrides,
         }
 
     # ------------------------------------------------------------------ pieces
     def _actor_obs(self, obs: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        return trim_padding({k: obs[k] for k in ACTOR_KEYS if k in obs})
+        return trim_padding({k: obs[k] for k in INPUT_KEYS if k in obs})
 
     def mean_plan(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
         return plan_vector(self.actor(self._actor_obs(obs)))
@@ -231,6 +248,16 @@ class PlanTPolicy(ActorCriticPolicy):
     def reference_plan(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
         with torch.no_grad():
             return plan_vector(self.reference(self._actor_obs(obs)))
+
+    def bc_distance(self, obs: dict[str, torch.Tensor], mean: torch.Tensor) -> torch.Tensor:
+        """Mean squared distance of the plans ``mean`` from the frozen BC plans. With a crash
+        response, post-crash states (``collided``) are left out: the expert data holds none,
+        and changing them is what the crash response is for."""
+        sq = (mean - self.reference_plan(obs)).pow(2).mean(dim=1)
+        if self.actor.crash_speed_change is None:
+            return sq.mean()
+        keep = (obs["collided"].reshape(-1) < 0.5).to(sq.dtype)
+        return (sq * keep).sum() / keep.sum().clamp_min(1.0)
 
     def distribution(self, mean: torch.Tensor) -> PlanGaussian | SpeedLateralGaussian:
         if self.sampler == "plan":
@@ -284,6 +311,8 @@ def parameter_drift(policy: PlanTPolicy) -> dict[str, dict[str, float]]:
     ref = dict(policy.reference.named_parameters())
     groups: dict[str, list[float]] = {}
     for name, p in policy.actor.named_parameters():
+        if name == "crash_speed_change":  # starts at 0: a relative distance means nothing
+            continue
         top = name.split(".")[0]
         d = float((p.detach() - ref[name]).pow(2).sum())
         n = float(ref[name].pow(2).sum())
@@ -296,4 +325,7 @@ def parameter_drift(policy: PlanTPolicy) -> dict[str, dict[str, float]]:
         for top, (d, n, k) in groups.items()
     }
     out["log_std"] = {"value": float(np.mean(policy.log_std.detach().numpy())), "parameters": 2}
+    change = policy.actor.crash_speed_change
+    if change is not None:
+        out["crash_speed_change"] = {"value": float(change.detach()), "parameters": 1}
     return out

@@ -12,7 +12,7 @@
 - ``eval_history.jsonl``: the periodic closed-loop evaluations on the validation split;
 - ``tb/``: TensorBoard (SB3's own names: ``rollout/``, ``train/``, ``time/``; ours:
   ``reward/<term>``, ``eval/ds``, ``eval/collisions_per_km``, ``eval/post_crash_m``,
-  ``train/bc_reg``, ``train/bc_coef``, ``train/actor_frozen``);
+  ``train/bc_reg``, ``train/bc_coef``, ``train/actor_frozen``, ``train/crash_speed_change``);
 - ``param_drift.json``: how far each actor module moved from the BC weights.
 
 ``RegularisedPPO`` is SB3's PPO with its one ``train`` override: the clipped surrogate and
@@ -81,6 +81,11 @@ class FinetuneConfig:
     critic_warmup_iters: int = 5
     bc_coef: float = 1.0
     bc_decay_iters: int = 60
+    # The actor's learned reaction to ``collided`` (ModelConfig.crash_response): one number,
+    # the change of target speed after a crash, from 0. Its own learning rate (linearly to 0
+    # like the others), as the actor's 1e-5 would move it by about 0.002 m/s in a run.
+    crash_response: bool = True
+    crash_lr: float = 0.2
     eval_every: int = 5  # iterations; 0: never
     eval_routes: int = 22  # the first routes of the eval split (2 per short family)
     eval_workers: int = 2
@@ -98,6 +103,10 @@ class FinetuneConfig:
             raise ValueError(
                 f"FinetuneConfig: n_steps x n_envs ({self.n_steps * self.n_envs}) must be a multiple "
                 f"of batch_size ({self.batch_size})"
+            )
+        if self.lr <= 0 or self.crash_lr < 0:
+            raise ValueError(
+                f"FinetuneConfig: lr must be > 0 and crash_lr >= 0, got {self.lr} and {self.crash_lr}"
             )
         if self.sampler not in SAMPLERS:
             raise ValueError(f"FinetuneConfig.sampler must be one of {SAMPLERS}, got {self.sampler!r}")
@@ -132,12 +141,14 @@ class RegularisedPPO(PPO):
         bc_coef: float = 0.0,
         bc_decay_iters: int = 1,
         critic_lr_scale: float = 10.0,
+        crash_lr_scale: float = 1.0,
         **kwargs: Any,
     ) -> None:
         self.critic_warmup_iters = critic_warmup_iters
         self.bc_coef = bc_coef
         self.bc_decay_iters = max(1, bc_decay_iters)
         self.critic_lr_scale = critic_lr_scale
+        self.crash_lr_scale = crash_lr_scale
         self.iterations_trained = 0
         super().__init__(*args, **kwargs)
 
@@ -147,8 +158,9 @@ class RegularisedPPO(PPO):
     def train(self) -> None:
         self.policy.set_training_mode(True)
         lr = self.lr_schedule(self._current_progress_remaining)
+        scales = {"critic": self.critic_lr_scale, "crash": self.crash_lr_scale}
         for group in self.policy.optimizer.param_groups:
-            group["lr"] = lr * (self.critic_lr_scale if group.get("name") == "critic" else 1.0)
+            group["lr"] = lr * scales.get(group.get("name", "actor"), 1.0)
         self.logger.record("train/learning_rate", lr)
         clip = self.clip_range(self._current_progress_remaining)  # type: ignore[operator]
         frozen = self.iterations_trained < self.critic_warmup_iters
@@ -184,7 +196,7 @@ class RegularisedPPO(PPO):
                     break
                 if not frozen:
                     if bc_coef > 0:
-                        bc_reg = (mean - self.policy.reference_plan(obs)).pow(2).mean()  # type: ignore[arg-type]
+                        bc_reg = self.policy.bc_distance(obs, mean)  # type: ignore[arg-type]
                     loss = loss + pg_loss + self.ent_coef * entropy_loss + bc_coef * bc_reg
                 self.policy.optimizer.zero_grad()
                 loss.backward()
@@ -222,6 +234,8 @@ class RegularisedPPO(PPO):
         record("train/bc_reg", float(np.mean(logs["bc_reg"])))
         record("train/bc_coef", bc_coef)
         record("train/actor_frozen", float(frozen))
+        if self.policy.actor.crash_speed_change is not None:
+            record("train/crash_speed_change", float(self.policy.actor.crash_speed_change.detach()))
 
 
 # ---------------------------------------------------------------------------- callbacks
@@ -354,11 +368,13 @@ def finetune(init: Path, out: Path, cfg: FinetuneConfig, progress_bar: bool = Tr
                     ckpt,
                     sampler=cfg.sampler,
                     log_std_init=cfg.resolved_log_std_init,
+                    crash_response=cfg.crash_response,
                 ),
                 critic_warmup_iters=cfg.critic_warmup_iters,
                 bc_coef=cfg.bc_coef,
                 bc_decay_iters=cfg.bc_decay_iters,
                 critic_lr_scale=cfg.critic_lr_scale,
+                crash_lr_scale=cfg.crash_lr / cfg.lr,
                 seed=cfg.seed,
                 device="cpu",
                 verbose=0,

@@ -8,6 +8,7 @@ from plantrl.envs.actors import Actors
 from plantrl.envs.env import PlanTDrivingEnv
 from plantrl.envs.events import EventConfig, EventTracker, StepEvents, route_timeout_s
 from plantrl.envs.lanes import LaneTable
+from plantrl.envs.plan import Plan
 from plantrl.envs.scenes import Scene, add_ego, kmh, route_lanes, two_way_road
 from plantrl.envs.scripted import route_plan
 
@@ -123,3 +124,36 @@ def test_route_completion_terminates() -> None:
     _, term, trunc = _drive(env, 400, lateral=0.0)
     assert term and not trunc
     assert env.event_log[-1].completed and env.event_log[-1].progress_pct > 99.0
+
+
+def test_the_collided_key_is_set_from_a_moving_crash_until_the_ego_stops() -> None:
+    env = PlanTDrivingEnv({"scenario": "parked_obstacle"})
+    obs, _ = env.reset(seed=3)
+    assert obs["collided"][0] == 0.0
+
+    def lane_plan(obs: dict, lateral: float, speed: float) -> np.ndarray:
+        route = obs["route"]
+        x = np.arange(20.0)
+        path = np.c_[x, np.interp(x, route[:, 0], route[:, 1]) + lateral]
+        path[0] = 0.0
+        return Plan(path, np.c_[speed * 0.25 * np.arange(1, 9), np.zeros(8)]).to_action()
+
+    # 0.9 m left of the lane centre at 8 m/s: the ego hits the warning sign head on (and
+    # stops at once: no post-crash driving), then scrapes the parked car and drives on
+    for _ in range(200):
+        obs, _, terminated, truncated, info = env.step(lane_plan(obs, 0.9, 8.0))
+        if obs["collided"][0] == 1.0:
+            break
+        assert not (terminated or truncated)
+    assert obs["collided"][0] == 1.0
+    assert any(not c["ego_standing"] for c in info["events"]["collisions"])
+    for _ in range(3):
+        obs, _, _, _, info = env.step(lane_plan(obs, 0.9, 8.0))
+        assert obs["collided"][0] == 1.0 and info["events"]["post_crash_driving_m"] > 1.0
+    for _ in range(40):
+        obs, _, _, _, info = env.step(lane_plan(obs, 0.9, 0.0))
+        if info["events"]["post_crash_stops"]:
+            break
+        assert obs["collided"][0] == 1.0  # still moving since the crash
+    assert info["events"]["post_crash_stops"] and obs["collided"][0] == 0.0
+    assert env.observation_space.contains(obs)

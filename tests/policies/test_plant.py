@@ -12,6 +12,7 @@ from plantrl.policies.plant import (
     GENERATORS,
     REPRESENTATIONS,
     PlanT,
+    crash_adjusted,
     path_from_waypoints,
     preset,
     route_at_path_stations,
@@ -169,3 +170,32 @@ def test_circle30_masks_the_objects_beyond_30_m_in_plans_and_forecast_loss() -> 
         )
     with pytest.raises(ValueError, match="object_range"):
         preset("tiny", object_range="circle50")
+
+
+def test_the_crash_response_slows_only_collided_rows_and_starts_as_no_change() -> None:
+    torch.manual_seed(0)
+    wps = torch.cumsum(torch.rand(4, 8, 2) + torch.tensor([1.0, 0.0]), dim=1)
+    collided = torch.tensor([[0.0], [1.0], [1.0], [0.0]])
+
+    def speed(w: torch.Tensor) -> torch.Tensor:
+        return (w[:, 3] - w[:, 2]).norm(dim=-1) / 0.25
+
+    assert torch.equal(crash_adjusted(wps, collided, torch.zeros(1)), wps)  # bit for bit
+    slower = crash_adjusted(wps, collided, torch.tensor([-2.0]))
+    assert torch.equal(slower[[0, 3]], wps[[0, 3]])
+    assert torch.allclose(speed(slower[[1, 2]]), speed(wps[[1, 2]]) - 2.0, atol=1e-5)
+    stop = crash_adjusted(wps, collided, torch.tensor([-100.0]))
+    assert torch.all(stop[[1, 2]] == 0)  # a stop, not a reversed plan the controller reads as speed
+    # the model applies it, and needs the key to do so
+    model = PlanT(preset("tiny", crash_response=True)).eval()
+    obs = _obs(b=2)
+    with pytest.raises(KeyError, match="collided"):
+        model(obs)
+    with torch.no_grad():
+        model.crash_speed_change.fill_(-100.0)  # type: ignore[union-attr]
+        out = model({**obs, "collided": torch.tensor([[0.0], [1.0]])})
+        plain = PlanT(preset("tiny"))
+        plain.load_state_dict(model.state_dict(), strict=False)
+        ref = plain.eval()(obs)
+    assert torch.equal(out["waypoints"][0], ref["waypoints"][0]) and torch.all(out["waypoints"][1] == 0)
+    assert torch.equal(out["path"], ref["path"])  # steering is left alone

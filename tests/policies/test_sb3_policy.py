@@ -29,9 +29,9 @@ def _env() -> PlanTDrivingEnv:
     return PlanTDrivingEnv({"scenario": SCENARIO, "observation": {"privileged": True}})
 
 
-def _ppo(bc_checkpoint: Path, sampler: str = "speed_lateral") -> PPO:
+def _ppo(bc_checkpoint: Path, sampler: str = "speed_lateral", crash_response: bool | None = None) -> PPO:
     venv = DummyVecEnv([_env])
-    kwargs = PlanTPolicy.kwargs_from_checkpoint(bc_checkpoint, sampler=sampler)
+    kwargs = PlanTPolicy.kwargs_from_checkpoint(bc_checkpoint, sampler=sampler, crash_response=crash_response)
     return PPO(PlanTPolicy, venv, n_steps=8, batch_size=8, policy_kwargs=kwargs, device="cpu", seed=0)
 
 
@@ -108,3 +108,30 @@ def test_sb3_save_and_load_round_trip(bc_checkpoint: Path, tmp_path: Path) -> No
         b, _ = loaded.predict(obs, deterministic=True)
         np.testing.assert_array_equal(a, b)
     assert loaded.policy.sampler == "speed_lateral"
+
+
+def test_the_crash_response_starts_at_bc_and_has_its_own_optimizer_group(bc_checkpoint: Path) -> None:
+    bc, _ = checkpoint.load(bc_checkpoint)
+    bc.eval()
+    ppo = _ppo(bc_checkpoint, crash_response=True)
+    policy = ppo.policy
+    change = policy.actor.crash_speed_change
+    assert change is not None and float(change) == 0.0
+    groups = {g["name"]: g["params"] for g in policy.optimizer.param_groups}
+    assert [p is change for p in groups["crash"]] == [True]
+    assert all(p is not change for p in groups["actor"])
+    observations = _recorded_observations(4)
+    for obs in observations:  # collided or not, the start is the BC plan
+        for flag in (0.0, 1.0):
+            action, _ = ppo.predict({**obs, "collided": np.array([flag], np.float32)}, deterministic=True)
+            np.testing.assert_allclose(action, _bc_plan(bc, obs), atol=1e-5)
+    # the BC regulariser leaves out post-crash states, whose plans the response may change
+    with torch.no_grad():
+        change.fill_(-3.0)
+    batch = policy.obs_to_tensor(observations[1])[0]
+    mean = policy.mean_plan(batch)
+    assert float(policy.bc_distance(batch, mean)) < 1e-10
+    crashed = {**batch, "collided": torch.ones(1, 1)}
+    mean = policy.mean_plan(crashed)
+    assert float(policy.bc_distance(crashed, mean)) < 1e-10
+    assert not torch.allclose(mean, policy.reference_plan(crashed))  # it did slow down
