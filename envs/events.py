@@ -80,6 +80,9 @@ class StepEvents:
     collisions: list[Collision] = field(default_factory=list)
     post_crash_stops: list[PostCrashStop] = field(default_factory=list)
     post_crash_driving_m: float = 0.0  # driven this step while not yet stopped after a crash
+    # at the end of the step: the ego's speed, and whether it has not stopped since a crash
+    ego_speed: float = 0.0
+    crashed_unstopped: bool = False
     off_route_m: float = 0.0
     outside_lanes_pct: float = 0.0
     red_lights: list[dict] = field(default_factory=list)  # {"t", "line"}
@@ -195,6 +198,8 @@ class EventTracker:
             elif driving_after_crash:
                 out.post_crash_driving_m += moved_m
         self.standing_time = self.standing_time + dt if ego_speed < STANDING_SPEED else 0.0
+        out.ego_speed = float(ego_speed)
+        out.crashed_unstopped = self.crashed_unstopped
         out.t = t
         out.progress_m = self.progress
         out.route_length_m = self.route_length

@@ -1,17 +1,23 @@
 #!/usr/bin/env bash
 # The paper's 3 x 3 study (plan representation x generator) at a small budget: each
-# combination trains the `quick` preset for BUDGET minutes on the same data and is scored
-# on the short/val split (66 routes). One seed each.
-# Usage: bash scripts/experiments/plan_study.sh DATA_DIR OUT_DIR [BUDGET_MIN]
+# combination trains the `quick` preset on the same data and is scored on the short/val
+# split (66 routes). One seed each. Either each gets BUDGET minutes (the default), or, with
+# STEPS, each makes exactly that many optimizer steps: the same samples for all, as in the
+# paper.
+# Usage: bash scripts/experiments/plan_study.sh DATA_DIR OUT_DIR [BUDGET_MIN] [STEPS]
 set -euo pipefail
 DATA=$1
 OUT=$2
 BUDGET=${3:-2}
+LENGTH=(--budget-min "$BUDGET")
+if [ -n "${4:-}" ]; then LENGTH=(--steps "$4"); fi
+mkdir -p "$OUT"
 for rep in WPS PATH P+WP; do
   for gen in single_gru multi_gru multi_linear; do
     run="$OUT/${rep//+/_}__$gen"
-    plantrl train-bc --data "$DATA" --out "$run" --preset quick --budget-min "$BUDGET" \
-      --representation "$rep" --generator "$gen"
+    # the log keeps tqdm's last lines and the training's wall time (`time`'s "real")
+    ( time plantrl train-bc --data "$DATA" --out "$run" --preset quick "${LENGTH[@]}" \
+      --representation "$rep" --generator "$gen" ) 2>&1 | tr '\r' '\n' | tail -5 > "$run.train.log"
     plantrl evaluate --driver "bc:$run" --split val --out "$run/eval_val"
   done
 done
@@ -19,8 +25,9 @@ python - "$OUT" <<'PY'
 import json, sys
 from pathlib import Path
 root = Path(sys.argv[1])
-print("| representation | generator | epochs | val waypoint L1 m | val path L1 m | val DS | val SR % |")
-print("| --- | --- | --- | --- | --- | --- | --- |")
+import re
+print("| representation | generator | epochs | train time | val waypoint L1 m | val path L1 m | val DS | val SR % |")
+print("| --- | --- | --- | --- | --- | --- | --- | --- |")
 for run in sorted(p for p in root.iterdir() if (p / "eval_val" / "summary.json").exists()):
     rep, gen = run.name.split("__")
     cfg = json.loads((run / "config.json").read_text())
@@ -30,5 +37,8 @@ for run in sorted(p for p in root.iterdir() if (p / "eval_val" / "summary.json")
     val = meta.get("val", {})
     wp, path = val.get("waypoints_l1"), val.get("path_l1")
     fmt = lambda v: "-" if v is None else f"{v:.3f}"
-    print(f"| {rep.replace('_', '+')} | {gen} | {cfg['epochs']} | {fmt(wp)} | {fmt(path)} | {s['ds']:.1f} | {s['success_rate']:.1f} |")
+    log = run.with_name(run.name + ".train.log")
+    real = re.search(r"real\s+(\S+)", log.read_text()) if log.exists() else None
+    took = real.group(1) if real else "-"
+    print(f"| {rep.replace('_', '+')} | {gen} | {cfg['epochs']} | {took} | {fmt(wp)} | {fmt(path)} | {s['ds']:.1f} | {s['success_rate']:.1f} |")
 PY

@@ -91,3 +91,27 @@ def test_unknown_or_non_finite_weights_raise() -> None:
         RewardConfig.with_weights(colision=-1.0)
     with pytest.raises(ValueError, match="must be finite"):
         RewardConfig.with_weights(progress=float(np.nan))
+
+
+def test_the_braking_shaping_pays_for_braking_after_a_crash_and_sums_to_nothing_by_the_stop() -> None:
+    crash = [_collision("vehicle", 4.0)]
+    speeds = [10.0, 8.0, 8.0, 5.0, 7.0, 3.0, 0.05]
+    unstopped = [False, True, True, True, True, True, False]  # crash at step 1, stopped at step 6
+    episode = [
+        StepEvents(ego_speed=v, crashed_unstopped=u, collisions=crash if i == 1 else [])
+        for i, (v, u) in enumerate(zip(speeds, unstopped, strict=True))
+    ]
+    gamma = 0.99
+    shaper = RewardShaper(RewardConfig(), gamma)
+    raw = [
+        shaper.step(e.to_dict(), 10.0)["post_crash_braking"] / DEFAULT_WEIGHTS["post_crash_braking"]
+        for e in episode
+    ]
+    assert raw[0] == 0  # no crash yet
+    assert raw[1] == pytest.approx(-gamma * 8.0)  # the deposit at the crash
+    assert raw[3] > 0 > raw[4]  # braking earns, speeding up costs
+    assert raw[6] == pytest.approx(3.0)  # the stop refunds what is left
+    # a potential difference: discounted, it sums to 0 from before the crash to the stop
+    assert sum(gamma**t * r for t, r in enumerate(raw)) == pytest.approx(0.0, abs=1e-9)
+    with pytest.raises(ValueError, match="gamma"):
+        RewardShaper(RewardConfig(), 0.0)
