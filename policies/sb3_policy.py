@@ -8,7 +8,13 @@
 - Critic: its own PlanT encoder, initialised from the BC backbone, pooled query tokens plus
   the privileged keys the actor never reads (ego speed, time since the last collision,
   remaining route) into a small MLP. No value-loss gradient can reach the actor.
-- A frozen copy of the BC model rides along (``reference``) for the regulariser.
+- Crash response (``crash_response``, on for fine-tuning): the actor reads the ``collided``
+  observation through one learned number, a change of target speed while the ego has not
+  stopped since a crash (``plant.crash_adjusted``). It starts at 0, has its own optimizer
+  group, and the critic reads the flag too. Without it the actor cannot tell a post-crash
+  state from any other, so no reward can teach it to stop.
+- A frozen copy of the BC model rides along (``reference``) for the regulariser, which
+  leaves post-crash states out when the crash response is on.
 - Two samplers (what PPO explores over, measured in docs/ppo.md):
 
   ``plan``: a Gaussian over the full plan, one log-std for the path head's 40 numbers and
@@ -108,15 +114,17 @@ class SpeedLateralGaussian:
 
 
 class ValueHead(nn.Module):
-    """Pooled critic tokens + privileged scalars -> value."""
+    """Pooled critic tokens + privileged scalars (+ the ``collided`` flag) -> value."""
 
-    def __init__(self, hidden: int, privileged: bool) -> None:
+    def __init__(self, hidden: int, privileged: bool, collided: bool = False) -> None:
         super().__init__()
-        self.privileged = privileged
-        extra = len(PRIVILEGED_KEYS) if privileged else 0
+        self.privileged, self.collided = privileged, collided
+        extra = (len(PRIVILEGED_KEYS) if privileged else 0) + (1 if collided else 0)
         self.mlp = nn.Sequential(nn.Linear(hidden + extra, 128), nn.Tanh(), nn.Linear(128, 1))
 
     def forward(self, pooled: torch.Tensor, obs: dict[str, torch.Tensor]) -> torch.Tensor:
+        if self.collided:  # whether post-crash penalties are still running
+            pooled = torch.cat([pooled, obs["collided"].float()], dim=-1)
         if self.privileged:
             speed = obs["ego_speed"].float() / 10.0
             recent_crash = torch.exp(-obs["time_since_collision"].float() / 2.0)
@@ -178,7 +186,7 @@ class PlanTPolicy(ActorCriticPolicy):
                 )
         self.critic = copy.deepcopy(self.actor)
         self.reference = copy.deepcopy(self.actor).requires_grad_(False).eval()
-        self.value_head = ValueHead(cfg.hidden, self._privileged)
+        self.value_head = ValueHead(cfg.hidden, self._privileged, collided=cfg.crash_response)
         self.log_std = nn.Parameter(torch.full((2,), float(self.log_std_init)))
         # one group each, so the training loop can give the critic and the crash response
         # their own learning rates (SB3's update_learning_rate would set one for all groups)
