@@ -96,9 +96,11 @@ def adjust_plan(plan: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
 class SpeedLateralGaussian:
     """Gaussian over (target speed, lateral offset); samples are adjusted plans."""
 
-    def __init__(self, mean_plan: torch.Tensor, log_std: torch.Tensor) -> None:
+    def __init__(self, mean_plan: torch.Tensor, std: torch.Tensor) -> None:
+        """``std``: (2,) or (B, 2), m/s and m."""
         self.mean_plan = mean_plan
-        self.normal = torch.distributions.Normal(speed_lateral(mean_plan), log_std.exp().expand(2))
+        mean = speed_lateral(mean_plan)
+        self.normal = torch.distributions.Normal(mean, std.expand_as(mean))
 
     def sample(self) -> torch.Tensor:
         return adjust_plan(self.mean_plan, self.normal.rsample())
@@ -147,6 +149,7 @@ class PlanTPolicy(ActorCriticPolicy):
         bc_state: dict[str, torch.Tensor] | None = None,
         sampler: str = "speed_lateral",
         log_std_init: float = -2.0,
+        crash_speed_std: float = 0.0,
         **kwargs: Any,
     ) -> None:
         if sampler not in SAMPLERS:
@@ -157,6 +160,7 @@ class PlanTPolicy(ActorCriticPolicy):
             raise ValueError("PlanTPolicy needs the PlanT env's Dict observation space")
         self.plant_config = dict(plant_config)
         self.sampler = sampler
+        self.crash_speed_std = crash_speed_std  # m/s, fixed; 0: the log-std's as elsewhere
         self._bc_state = bc_state
         self._privileged = set(PRIVILEGED_KEYS) <= set(observation_space.spaces)
         kwargs.pop("ortho_init", None)
@@ -224,6 +228,7 @@ class PlanTPolicy(ActorCriticPolicy):
             bc_state=None,
             sampler=self.sampler,
             log_std_init=self.log_std_init,
+            crash_speed_std=self.crash_speed_std,
         )
         return data
 
@@ -267,10 +272,20 @@ class PlanTPolicy(ActorCriticPolicy):
         keep = (obs["collided"].reshape(-1) < 0.5).to(sq.dtype)
         return (sq * keep).sum() / keep.sum().clamp_min(1.0)
 
-    def distribution(self, mean: torch.Tensor) -> PlanGaussian | SpeedLateralGaussian:
+    def distribution(
+        self, mean: torch.Tensor, obs: dict[str, torch.Tensor]
+    ) -> PlanGaussian | SpeedLateralGaussian:
         if self.sampler == "plan":
             return PlanGaussian(mean, self.log_std)
-        return SpeedLateralGaussian(mean, self.log_std)
+        std = self.log_std.exp().expand(mean.shape[0], 2)
+        if self.actor.crash_speed_change is not None and self.crash_speed_std > 0:
+            # after a crash, wide exploration of the target speed: the longitudinal
+            # controller gives full throttle 0.5 m/s below its target, so samples 0.37 m/s
+            # either side of a plan that wants to speed up again all drive alike
+            crashed = obs["collided"].reshape(-1) > 0.5
+            speed_std = torch.where(crashed, torch.full_like(std[:, 0], self.crash_speed_std), std[:, 0])
+            std = torch.stack([speed_std, std[:, 1]], dim=1)
+        return SpeedLateralGaussian(mean, std)
 
     def predict_values(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:  # type: ignore[override]
         x, _ = self.critic.encode(self._actor_obs(obs))
@@ -280,21 +295,21 @@ class PlanTPolicy(ActorCriticPolicy):
     def forward(  # type: ignore[override]
         self, obs: dict[str, torch.Tensor], deterministic: bool = False
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        dist = self.distribution(self.mean_plan(obs))
+        dist = self.distribution(self.mean_plan(obs), obs)
         actions = dist.mode() if deterministic else dist.sample()
         return actions, self.predict_values(obs), dist.log_prob(actions)
 
     def evaluate_actions(  # type: ignore[override]
         self, obs: dict[str, torch.Tensor], actions: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        dist = self.distribution(self.mean_plan(obs))
+        dist = self.distribution(self.mean_plan(obs), obs)
         return self.predict_values(obs), dist.log_prob(actions), dist.entropy()
 
     def get_distribution(self, obs: dict[str, torch.Tensor]) -> Any:  # type: ignore[override]
-        return _SB3Distribution(self.distribution(self.mean_plan(obs)))
+        return _SB3Distribution(self.distribution(self.mean_plan(obs), obs))
 
     def _predict(self, observation: Any, deterministic: bool = False) -> torch.Tensor:
-        dist = self.distribution(self.mean_plan(observation))
+        dist = self.distribution(self.mean_plan(observation), observation)
         return dist.mode() if deterministic else dist.sample()
 
 

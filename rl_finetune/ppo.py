@@ -86,6 +86,9 @@ class FinetuneConfig:
     # like the others), as the actor's 1e-5 would move it by about 0.002 m/s in a run.
     crash_response: bool = True
     crash_lr: float = 0.2
+    # m/s: the spread of the sampled target speed while the ego has not stopped since a
+    # crash (the speed_lateral sampler; fixed, not learned). 0: the log-std's, as elsewhere
+    crash_speed_std: float = 3.0
     eval_every: int = 5  # iterations; 0: never
     eval_routes: int = 22  # the first routes of the eval split (2 per short family)
     eval_workers: int = 2
@@ -104,9 +107,10 @@ class FinetuneConfig:
                 f"FinetuneConfig: n_steps x n_envs ({self.n_steps * self.n_envs}) must be a multiple "
                 f"of batch_size ({self.batch_size})"
             )
-        if self.lr <= 0 or self.crash_lr < 0:
+        if self.lr <= 0 or self.crash_lr < 0 or self.crash_speed_std < 0:
             raise ValueError(
-                f"FinetuneConfig: lr must be > 0 and crash_lr >= 0, got {self.lr} and {self.crash_lr}"
+                f"FinetuneConfig: lr must be > 0, crash_lr and crash_speed_std >= 0, got {self.lr}, "
+                f"{self.crash_lr} and {self.crash_speed_std}"
             )
         if self.sampler not in SAMPLERS:
             raise ValueError(f"FinetuneConfig.sampler must be one of {SAMPLERS}, got {self.sampler!r}")
@@ -176,7 +180,7 @@ class RegularisedPPO(PPO):
                 obs = batch.observations
                 # evaluate_actions, with the actor's mean kept for the regulariser (one forward)
                 mean = self.policy.mean_plan(obs)  # type: ignore[arg-type]
-                dist = self.policy.distribution(mean)
+                dist = self.policy.distribution(mean, obs)  # type: ignore[arg-type]
                 log_prob, entropy = dist.log_prob(batch.actions), dist.entropy()
                 values = self.policy.predict_values(obs)  # type: ignore[arg-type]
                 adv = batch.advantages
@@ -369,6 +373,7 @@ def finetune(init: Path, out: Path, cfg: FinetuneConfig, progress_bar: bool = Tr
                     sampler=cfg.sampler,
                     log_std_init=cfg.resolved_log_std_init,
                     crash_response=cfg.crash_response,
+                    crash_speed_std=cfg.crash_speed_std,
                 ),
                 critic_warmup_iters=cfg.critic_warmup_iters,
                 bc_coef=cfg.bc_coef,

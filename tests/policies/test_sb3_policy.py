@@ -29,9 +29,13 @@ def _env() -> PlanTDrivingEnv:
     return PlanTDrivingEnv({"scenario": SCENARIO, "observation": {"privileged": True}})
 
 
-def _ppo(bc_checkpoint: Path, sampler: str = "speed_lateral", crash_response: bool | None = None) -> PPO:
+def _ppo(
+    bc_checkpoint: Path, sampler: str = "speed_lateral", crash_response: bool | None = None, **extra: float
+) -> PPO:
     venv = DummyVecEnv([_env])
-    kwargs = PlanTPolicy.kwargs_from_checkpoint(bc_checkpoint, sampler=sampler, crash_response=crash_response)
+    kwargs = PlanTPolicy.kwargs_from_checkpoint(
+        bc_checkpoint, sampler=sampler, crash_response=crash_response, **extra
+    )
     return PPO(PlanTPolicy, venv, n_steps=8, batch_size=8, policy_kwargs=kwargs, device="cpu", seed=0)
 
 
@@ -78,7 +82,7 @@ def test_the_low_dimensional_adjustment_is_exact_and_its_log_prob_consistent(bc_
     ppo = _ppo(bc_checkpoint, "speed_lateral")
     obs = ppo.policy.obs_to_tensor(_recorded_observations(2)[1])[0]
     actions, _, log_prob = ppo.policy(obs)
-    dist = ppo.policy.distribution(ppo.policy.mean_plan(obs))
+    dist = ppo.policy.distribution(ppo.policy.mean_plan(obs), obs)
     u = speed_lateral(actions)
     expected = (
         torch.distributions.Normal(speed_lateral(dist.mode()), ppo.policy.log_std.exp()).log_prob(u).sum(-1)
@@ -113,10 +117,10 @@ def test_sb3_save_and_load_round_trip(bc_checkpoint: Path, tmp_path: Path) -> No
 def test_the_crash_response_starts_at_bc_and_has_its_own_optimizer_group(bc_checkpoint: Path) -> None:
     bc, _ = checkpoint.load(bc_checkpoint)
     bc.eval()
-    ppo = _ppo(bc_checkpoint, crash_response=True)
+    ppo = _ppo(bc_checkpoint, crash_response=True, crash_speed_std=3.0)
     policy = ppo.policy
     change = policy.actor.crash_speed_change
-    assert change is not None and float(change) == 0.0
+    assert change is not None and float(change.detach()) == 0.0
     groups = {g["name"]: g["params"] for g in policy.optimizer.param_groups}
     assert [p is change for p in groups["crash"]] == [True]
     assert all(p is not change for p in groups["actor"])
@@ -135,3 +139,8 @@ def test_the_crash_response_starts_at_bc_and_has_its_own_optimizer_group(bc_chec
     mean = policy.mean_plan(crashed)
     assert float(policy.bc_distance(crashed, mean)) < 1e-10
     assert not torch.allclose(mean, policy.reference_plan(crashed))  # it did slow down
+    # after a crash the target speed is explored widely, the lateral offset as before
+    both = {k: torch.cat([batch[k], crashed[k]]) for k in batch}
+    std = policy.distribution(policy.mean_plan(both), both).normal.scale
+    assert torch.allclose(std[1], torch.tensor([3.0, float(np.exp(-2.0))]))
+    assert torch.allclose(std[0], torch.full((2,), float(np.exp(-2.0))))
