@@ -52,14 +52,15 @@ TERMS = (
 # Scaled so a 250 m route earns 2.5: returns stay near 1, where a fresh value head can
 # follow them within the critic warm-up. A 5 m/s vehicle impact costs as much as 200 m of
 # progress; a metre driven on after a crash ten times what a metre of progress earns. Braking
-# by 2 m/s after a crash (about what one decision of braking does) earns 0.2.
+# by 2 m/s after a crash (about what one decision of braking does) earns 0.6: the shaping
+# changes no optimum, so its weight sets only how loud the signal is against the rest.
 DEFAULT_WEIGHTS = {
     "progress": 0.01,
     "collision_vehicle": -1.0,
     "collision_pedestrian": -2.0,
     "collision_static": -0.6,
     "post_crash": -0.1,
-    "post_crash_braking": 0.1,
+    "post_crash_braking": 0.3,
     "red_light": -0.5,
     "stop_sign": -0.3,
     "off_route": -0.02,
