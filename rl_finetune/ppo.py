@@ -325,7 +325,7 @@ def evaluate_policy_file(
 
 def make_vec_env(cfg: FinetuneConfig) -> VecEnv:
     def factory(i: int):
-        return lambda: Monitor(make_env(cfg.suite, cfg.split, cfg.seed * 1000 + i, cfg.reward, cfg.gamma))
+        return lambda: Monitor(make_env(cfg.suite, cfg.split, cfg.seed * 1000 + i, cfg.reward))
 
     fns = [factory(i) for i in range(cfg.n_envs)]
     if cfg.vec_env == "subproc" and cfg.n_envs > 1:
