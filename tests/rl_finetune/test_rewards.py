@@ -107,19 +107,15 @@ def test_after_a_crash_speed_above_a_falling_envelope_costs_until_the_ego_stops(
         for k, (t, v, u) in enumerate(states)
     ]
     episode.insert(0, StepEvents(t=0.75, ego_speed=10.0))  # before the crash: nothing
-    raw = [
-        t["post_crash_speeding"] / DEFAULT_WEIGHTS["post_crash_speeding"]
-        for t in _run(RewardConfig(), episode)
-    ]
+    w = DEFAULT_WEIGHTS["post_crash_speeding"]
+    assert w < 0
+    raw = [t["post_crash_speeding"] / w for t in _run(RewardConfig(), episode)]
     # the envelope: 10 m/s at the impact, 4 m/s^2 less every second
     assert raw == pytest.approx([0.0, 0.0, 10.0 - 8.0, 0.0, 4.0 - 2.0, 0.0])
-    assert w < 0
     # a second crash restarts the envelope from its own impact
-    later = StepEvents(
-        t=9.0,
-        ego_speed=8.0,
-        crashed_unstopped=True,
-        collisions=[dataclasses.replace(hit, t=9.0, ego_speed=8.0)],
-    )
-    again = _run(RewardConfig(), [*episode, later, StepEvents(t=10.0, ego_speed=8.0, crashed_unstopped=True)])
-    assert again[-1]["post_crash_speeding"] == pytest.approx(DEFAULT_WEIGHTS["post_crash_speeding"] * 4.0)
+    second = dataclasses.replace(hit, t=9.0, ego_speed=8.0)
+    later = [
+        StepEvents(t=9.0, ego_speed=8.0, crashed_unstopped=True, collisions=[second]),
+        StepEvents(t=10.0, ego_speed=8.0, crashed_unstopped=True),
+    ]
+    assert _run(RewardConfig(), [*episode, *later])[-1]["post_crash_speeding"] == pytest.approx(w * 4.0)
