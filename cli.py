@@ -182,14 +182,22 @@ def cmd_finetune(args: argparse.Namespace) -> int:
     import dataclasses
 
     from plantrl.rl_finetune.ppo import FinetuneConfig, finetune
+    from plantrl.rl_finetune.rewards import RewardConfig
 
-    overrides = {}
+    overrides: dict[str, object] = {}
+    weights: dict[str, float] = {}
     for item in args.set or []:
         key, _, value = item.partition("=")
         if not value:
             raise SystemExit(f"--set {item!r}: expected KEY=VALUE")
+        if key.startswith("reward."):  # a reward term's weight: reward.post_crash=-0.2
+            try:
+                weights[key.removeprefix("reward.")] = float(value)
+            except ValueError:
+                raise SystemExit(f"--set {item!r}: a reward weight must be a number") from None
+            continue
         if key == "reward":
-            raise SystemExit("--set: reward weights are set in code (RewardConfig.with_weights)")
+            raise SystemExit("--set: give reward weights one by one, as reward.TERM=WEIGHT")
         try:
             overrides[key] = json.loads(value)  # numbers, true/false
         except json.JSONDecodeError:
@@ -200,7 +208,12 @@ def cmd_finetune(args: argparse.Namespace) -> int:
         raise SystemExit(f"--set: unknown FinetuneConfig fields {unknown}; known: {sorted(known)}")
     if args.decisions is not None:
         overrides["total_decisions"] = args.decisions
-    cfg = FinetuneConfig(**overrides)
+    if weights:
+        try:
+            overrides["reward"] = RewardConfig.with_weights(**weights)
+        except ValueError as err:
+            raise SystemExit(f"--set: {err}") from None
+    cfg = FinetuneConfig(**overrides)  # type: ignore[arg-type]
     result = finetune(Path(args.init), Path(args.out), cfg)
     print(json.dumps({k: v for k, v in result.items() if k != "param_drift"}))
     print(f"wrote {args.out}/model.pt, {args.out}/ppo.zip, {args.out}/eval_history.jsonl, {args.out}/tb/")

@@ -53,15 +53,15 @@ TERMS = (
 # Scaled so a 250 m route earns 2.5: returns stay near 1, where a fresh value head can
 # follow them within the critic warm-up. A 5 m/s vehicle impact costs as much as 200 m of
 # progress; a metre driven on after a crash ten times what a metre of progress earns. Braking
-# the envelope costs 0.1 per m/s and decision: driving on at 10 m/s costs 0.4 per decision
-# a second after the crash and 1.0 from 2.5 s on.
+# post_crash_speeding at -0.1 (as measured) costs 0.4 per decision for driving on at 10 m/s a
+# second after the crash, and 1.0 from 2.5 s on.
 DEFAULT_WEIGHTS = {
     "progress": 0.01,
     "collision_vehicle": -1.0,
     "collision_pedestrian": -2.0,
     "collision_static": -0.6,
     "post_crash": -0.1,
-    "post_crash_speeding": -0.1,
+    "post_crash_speeding": 0.0,  # off: see docs/ppo.md, "Seeing the crash"
     "red_light": -0.5,
     "stop_sign": -0.3,
     "off_route": -0.02,

@@ -105,6 +105,30 @@ def test_finetune_probe_and_report_refuse_bad_input_clearly(
 ) -> None:
     with pytest.raises(SystemExit, match="unknown FinetuneConfig fields \\['n_env'\\]"):
         main(["finetune", "--init", str(tmp_path), "--out", str(tmp_path / "o"), "--set", "n_env=3"])
+    with pytest.raises(SystemExit, match="unknown reward terms \\['postcrash'\\]"):
+        main(
+            [
+                "finetune",
+                "--init",
+                str(tmp_path),
+                "--out",
+                str(tmp_path / "o"),
+                "--set",
+                "reward.postcrash=-1",
+            ]
+        )
+    with pytest.raises(SystemExit, match="must be a number"):
+        main(
+            [
+                "finetune",
+                "--init",
+                str(tmp_path),
+                "--out",
+                str(tmp_path / "o"),
+                "--set",
+                "reward.post_crash=x",
+            ]
+        )
     assert main(["finetune", "--init", str(tmp_path / "nothing"), "--out", str(tmp_path / "o")]) == 2
     assert "no PlanT checkpoint" in capsys.readouterr().err
     assert main(["probe", "obstacle_teleport", "--driver", "expert", "--out", str(tmp_path)]) == 2

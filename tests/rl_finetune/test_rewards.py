@@ -107,9 +107,9 @@ def test_after_a_crash_speed_above_a_falling_envelope_costs_until_the_ego_stops(
         for k, (t, v, u) in enumerate(states)
     ]
     episode.insert(0, StepEvents(t=0.75, ego_speed=10.0))  # before the crash: nothing
-    w = DEFAULT_WEIGHTS["post_crash_speeding"]
-    assert w < 0
-    raw = [t["post_crash_speeding"] / w for t in _run(RewardConfig(), episode)]
+    w = -0.1
+    cfg = RewardConfig.with_weights(post_crash_speeding=w)
+    raw = [t["post_crash_speeding"] / w for t in _run(cfg, episode)]
     # the envelope: 10 m/s at the impact, 4 m/s^2 less every second
     assert raw == pytest.approx([0.0, 0.0, 10.0 - 8.0, 0.0, 4.0 - 2.0, 0.0])
     # a second crash restarts the envelope from its own impact
@@ -118,4 +118,5 @@ def test_after_a_crash_speed_above_a_falling_envelope_costs_until_the_ego_stops(
         StepEvents(t=9.0, ego_speed=8.0, crashed_unstopped=True, collisions=[second]),
         StepEvents(t=10.0, ego_speed=8.0, crashed_unstopped=True),
     ]
-    assert _run(RewardConfig(), [*episode, *later])[-1]["post_crash_speeding"] == pytest.approx(w * 4.0)
+    assert _run(cfg, [*episode, *later])[-1]["post_crash_speeding"] == pytest.approx(w * 4.0)
+    assert all(t["post_crash_speeding"] == 0 for t in _run(RewardConfig(), episode))  # off by default
