@@ -10,7 +10,7 @@ weight x raw. Terms (raw value):
   impact costs twice a touch); emergency vehicles are vehicles, layout (fences) is static;
 - ``post_crash``: metres driven this decision after a collision before the ego has stopped
   (the shortcut the paper found: PlanT keeps driving after a crash);
-- ``post_crash_speeding``: while the ego has not stopped since a crash, how far its speed at
+- ``post_crash_speeding`` (off by default): while the ego has not stopped since a crash, how far its speed at
   the end of the decision is above a braking envelope, m/s: the speed at the impact less
   ``ENVELOPE_DECEL`` (4 m/s^2) for every second since, floored at 0. Why: ``post_crash``
   alone gives small changes of speed no signal, since driving a little slower after a crash
@@ -37,7 +37,7 @@ from plantrl.envs.plan import Plan
 from plantrl.eval.metrics import collision_class
 
 IMPACT_SCALE = 5.0  # m/s
-ENVELOPE_DECEL = 4.0  # m/s^2: half of a full stop's, so a stop meets it with room to spare
+ENVELOPE_DECEL = 4.0  # m/s^2: half of full braking (8 m/s^2), so a stop meets it with room to spare
 TERMS = (
     "progress",
     "collision_vehicle",
