@@ -85,8 +85,8 @@ class FinetuneConfig:
     # The actor's learned reaction to ``collided`` (ModelConfig.crash_response): one number,
     # the fraction of the target speed kept after a crash, from 1. Its own learning rate
     # (linearly to 0 like the others): the actor's 1e-5 would hardly move it in a run. Off by
-    # default: in 30 720 decisions PPO did not learn to stop with it (docs/ppo.md, "Seeing
-    # the crash").
+    # default: in 30 720 decisions PPO did not learn to stop with it; the two-number map of
+    # commit e6987e1 did (docs/ppo.md, "Seeing the crash").
     crash_response: bool = False
     crash_lr: float = 0.03
     # m/s: the spread of the sampled target speed while the ego has not stopped since a
