@@ -103,32 +103,15 @@ def test_a_malformed_scenario_is_one_clear_error(tmp_path: Path, capsys: pytest.
 def test_finetune_probe_and_report_refuse_bad_input_clearly(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
+    def finetune_with(setting: str) -> int:
+        return main(["finetune", "--init", str(tmp_path), "--out", str(tmp_path / "o"), "--set", setting])
+
     with pytest.raises(SystemExit, match="unknown FinetuneConfig fields \\['n_env'\\]"):
-        main(["finetune", "--init", str(tmp_path), "--out", str(tmp_path / "o"), "--set", "n_env=3"])
+        finetune_with("n_env=3")
     with pytest.raises(SystemExit, match="unknown reward terms \\['postcrash'\\]"):
-        main(
-            [
-                "finetune",
-                "--init",
-                str(tmp_path),
-                "--out",
-                str(tmp_path / "o"),
-                "--set",
-                "reward.postcrash=-1",
-            ]
-        )
+        finetune_with("reward.postcrash=-1")
     with pytest.raises(SystemExit, match="must be a number"):
-        main(
-            [
-                "finetune",
-                "--init",
-                str(tmp_path),
-                "--out",
-                str(tmp_path / "o"),
-                "--set",
-                "reward.post_crash=x",
-            ]
-        )
+        finetune_with("reward.post_crash=x")
     assert main(["finetune", "--init", str(tmp_path / "nothing"), "--out", str(tmp_path / "o")]) == 2
     assert "no PlanT checkpoint" in capsys.readouterr().err
     assert main(["probe", "obstacle_teleport", "--driver", "expert", "--out", str(tmp_path)]) == 2
