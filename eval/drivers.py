@@ -46,21 +46,21 @@ class PlanTDriver:
         import torch
 
         from plantrl.policies import checkpoint
+        from plantrl.policies.plant import INPUT_KEYS
 
         self.name = name
         torch.set_num_threads(1)  # batch 1 gains nothing from more; evaluation runs in parallel workers
         self.model, self.meta = checkpoint.load(checkpoint.resolve(checkpoint_path))
         self.model.eval()
         self._torch = torch
+        self._input_keys = INPUT_KEYS
 
     def reset(self, env: PlanTDrivingEnv) -> None:
         return None
 
     def _run(self, obs: dict[str, Any], need_attention: bool = False) -> dict[str, Any]:
-        from plantrl.policies.plant import INPUT_KEYS
-
         torch = self._torch
-        batch = {k: torch.as_tensor(np.asarray(obs[k]))[None] for k in INPUT_KEYS if k in obs}
+        batch = {k: torch.as_tensor(np.asarray(obs[k]))[None] for k in self._input_keys if k in obs}
         with torch.no_grad():
             return self.model(batch, need_attention=need_attention)
 
