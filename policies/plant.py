@@ -372,6 +372,11 @@ class PlanT(nn.Module):
         return out
 
 
+def collided_rows(collided: torch.Tensor) -> torch.Tensor:
+    """(B,) bool from the ``collided`` observation (B, 1): the rows after an unstopped crash."""
+    return collided.reshape(-1) > 0.5
+
+
 def crash_adjusted(waypoints: torch.Tensor, collided: torch.Tensor, factor: torch.Tensor) -> torch.Tensor:
     """Waypoints (B, 8, 2) scaled about the ego by ``relu(factor)`` (1,) where ``collided``
     (B, 1) is set: the target speed (PDM-Lite's, |wp[3] - wp[2]| x 4 Hz) is scaled alike,
@@ -380,7 +385,7 @@ def crash_adjusted(waypoints: torch.Tensor, collided: torch.Tensor, factor: torc
     The path is left as it is: steering does not change. At ``factor == 1`` the result is
     the input, bit for bit."""
     scale = torch.relu(factor).expand(waypoints.shape[0])
-    scale = torch.where(collided.reshape(-1) > 0.5, scale, torch.ones_like(scale))
+    scale = torch.where(collided_rows(collided), scale, torch.ones_like(scale))
     return waypoints * scale.view(-1, 1, 1)
 
 

@@ -44,7 +44,7 @@ from stable_baselines3.common.policies import ActorCriticPolicy
 from torch import nn
 
 from plantrl.envs.controllers import N_PATH, N_WAYPOINTS, WAYPOINT_DT
-from plantrl.policies.plant import INPUT_KEYS, ModelConfig, PlanT, plan_vector, trim_padding
+from plantrl.policies.plant import INPUT_KEYS, ModelConfig, PlanT, collided_rows, plan_vector, trim_padding
 
 SAMPLERS = ("plan", "speed_lateral")
 PRIVILEGED_KEYS = ("ego_speed", "time_since_collision", "remaining_route")
@@ -270,7 +270,7 @@ class PlanTPolicy(ActorCriticPolicy):
         sq = (mean - self.reference_plan(obs)).pow(2).mean(dim=1)
         if self.actor.crash_speed_factor is None:
             return sq.mean()
-        keep = (obs["collided"].reshape(-1) < 0.5).to(sq.dtype)
+        keep = (~collided_rows(obs["collided"])).to(sq.dtype)
         return (sq * keep).sum() / keep.sum().clamp_min(1.0)
 
     def distribution(
@@ -283,7 +283,7 @@ class PlanTPolicy(ActorCriticPolicy):
             # after a crash, wide exploration of the target speed: the longitudinal
             # controller gives full throttle 0.5 m/s below its target, so samples 0.37 m/s
             # either side of a plan that wants to speed up again all drive alike
-            crashed = obs["collided"].reshape(-1) > 0.5
+            crashed = collided_rows(obs["collided"])
             speed_std = torch.where(crashed, torch.full_like(std[:, 0], self.crash_speed_std), std[:, 0])
             std = torch.stack([speed_std, std[:, 1]], dim=1)
         return SpeedLateralGaussian(mean, std)
