@@ -22,23 +22,30 @@ for rep in WPS PATH P+WP; do
   done
 done
 python - "$OUT" <<'PY'
-import json, sys
+import json, re, sys
 from pathlib import Path
+from plantrl.eval.metrics import paired_bootstrap
+from plantrl.policies import checkpoint
 root = Path(sys.argv[1])
-import re
-print("| representation | generator | epochs | train time | val waypoint L1 m | val path L1 m | val DS | val SR % |")
+fmt = lambda v: "-" if v is None else f"{v:.3f}"
+print("| representation | generator | epochs | train time | val waypoint L1 m | val path L1 m | val DS [95 % CI] | val SR % |")
 print("| --- | --- | --- | --- | --- | --- | --- | --- |")
 for run in sorted(p for p in root.iterdir() if (p / "eval_val" / "summary.json").exists()):
     rep, gen = run.name.split("__")
     cfg = json.loads((run / "config.json").read_text())
     s = json.loads((run / "eval_val" / "summary.json").read_text())
-    from plantrl.policies import checkpoint
+    # the noise of one evaluation: a bootstrap over the routes (the DS against 0)
+    routes = [json.loads(line) for line in (run / "eval_val" / "routes.jsonl").read_text().splitlines()]
+    ds = {(r["scenario"], r["seed"]): r["ds"] for r in routes}
+    ci = paired_bootstrap(ds, dict.fromkeys(ds, 0.0))
     _, meta = checkpoint.load(run / "model.pt")
     val = meta.get("val", {})
-    wp, path = val.get("waypoints_l1"), val.get("path_l1")
-    fmt = lambda v: "-" if v is None else f"{v:.3f}"
     log = run.with_name(run.name + ".train.log")
     real = re.search(r"real\s+(\S+)", log.read_text()) if log.exists() else None
     took = real.group(1) if real else "-"
-    print(f"| {rep.replace('_', '+')} | {gen} | {cfg['epochs']} | {took} | {fmt(wp)} | {fmt(path)} | {s['ds']:.1f} | {s['success_rate']:.1f} |")
+    print(
+        f"| {rep.replace('_', '+')} | {gen} | {cfg['epochs']:.1f} | {took} | {fmt(val.get('waypoints_l1'))} "
+        f"| {fmt(val.get('path_l1'))} | {s['ds']:.1f} [{ci['ci_low']:.1f}, {ci['ci_high']:.1f}] "
+        f"| {s['success_rate']:.1f} |"
+    )
 PY
