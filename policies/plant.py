@@ -31,7 +31,7 @@ import torch
 from torch import nn
 
 from plantrl.envs.actors import ObjectClass
-from plantrl.envs.controllers import N_PATH, N_WAYPOINTS
+from plantrl.envs.controllers import N_PATH, N_WAYPOINTS, WAYPOINT_DT
 from plantrl.envs.observation import OBJECT_RANGES, ROUTE_START, ROUTE_STEP, in_range
 from plantrl.envs.route import SPEED_LIMITS_KMH
 
@@ -272,10 +272,10 @@ class PlanT(nn.Module):
             self.forecast_heads = nn.ModuleDict(
                 {k: nn.Linear(h, n) for k, (n, _, _) in FORECAST_BINS.items()}
             )
-        # the fraction of the plan's target speed kept while ``collided`` is set
-        # (``crash_adjusted``). It starts at 1, so the model plans exactly as without it
-        # until PPO moves it.
-        self.crash_speed_factor = nn.Parameter(torch.ones(1)) if cfg.crash_response else None
+        # (log gain, offset m/s) of the affine map of the plan's target speed while
+        # ``collided`` is set (``crash_adjusted``). It starts at (0, 0), the identity, so the
+        # model plans exactly as without it until PPO moves it.
+        self.crash_speed_map = nn.Parameter(torch.zeros(2)) if cfg.crash_response else None
         self.object_scale: torch.Tensor
         self.speed_bins: torch.Tensor
         self.token_classes: torch.Tensor
@@ -361,10 +361,10 @@ class PlanT(nn.Module):
             out["path"] = path_from_waypoints(out["waypoints"])
         if "waypoints" not in out:
             out["waypoints"] = waypoints_from_path(out["path"], out["target_speed"])
-        if self.crash_speed_factor is not None:
+        if self.crash_speed_map is not None:
             if "collided" not in obs:
                 raise KeyError("a PlanT with crash_response needs the 'collided' observation key")
-            out["waypoints"] = crash_adjusted(out["waypoints"], obs["collided"], self.crash_speed_factor)
+            out["waypoints"] = crash_adjusted(out["waypoints"], obs["collided"], self.crash_speed_map)
         if need_attention:
             assert weights is not None
             # how much the plan queries attend to each object token, averaged over queries
@@ -377,14 +377,20 @@ def collided_rows(collided: torch.Tensor) -> torch.Tensor:
     return collided.reshape(-1) > 0.5
 
 
-def crash_adjusted(waypoints: torch.Tensor, collided: torch.Tensor, factor: torch.Tensor) -> torch.Tensor:
-    """Waypoints (B, 8, 2) scaled about the ego by ``relu(factor)`` (1,) where ``collided``
-    (B, 1) is set: the target speed (PDM-Lite's, |wp[3] - wp[2]| x 4 Hz) is scaled alike,
-    and a factor of 0 or less plans a stop from any speed, all waypoints at the ego. A scale
-    rather than a shift, which could reverse a plan into one the controller reads as speed.
-    The path is left as it is: steering does not change. At ``factor == 1`` the result is
-    the input, bit for bit."""
-    scale = torch.relu(factor).expand(waypoints.shape[0])
+def crash_adjusted(waypoints: torch.Tensor, collided: torch.Tensor, speed_map: torch.Tensor) -> torch.Tensor:
+    """Waypoints (B, 8, 2) scaled about the ego so that, where ``collided`` (B, 1) is set,
+    their target speed v (PDM-Lite's: |wp[3] - wp[2]| x 4 Hz) becomes
+    ``relu(v exp(log_gain) + offset)``, with ``speed_map = (log_gain, offset)``.
+
+    Why two numbers: a gain alone (a factor) did not learn to stop in 30 720 decisions, and
+    an offset alone leaves a fast plan driving (-6 m/s turns 10 m/s into 4). Together, a
+    negative offset brings every plan below some speed to exactly 0 and the gain slows the
+    rest (docs/ppo.md, "Seeing the crash"). A scale rather than a shift of the waypoints, so
+    that a stop puts them all at the ego instead of reversing a plan, which the controller
+    would read as speed. The path is left as it is: steering does not change. At
+    ``speed_map == (0, 0)`` the result is the input, bit for bit."""
+    v = ((waypoints[:, 3] - waypoints[:, 2]).norm(dim=-1) / WAYPOINT_DT).clamp_min(1e-3)
+    scale = torch.relu(v * speed_map[0].exp() + speed_map[1]) / v
     scale = torch.where(collided_rows(collided), scale, torch.ones_like(scale))
     return waypoints * scale.view(-1, 1, 1)
 

@@ -9,9 +9,9 @@
   the privileged keys the actor never reads (ego speed, time since the last collision,
   remaining route) into a small MLP. No value-loss gradient can reach the actor.
 - Crash response (``ModelConfig.crash_response``, an option of fine-tuning): the actor reads
-  the ``collided`` observation through one learned number, the fraction of the target speed
-  kept while the ego has not stopped since a crash (``plant.crash_adjusted``). It starts at
-  1, has its own optimizer group, the target speed is explored widely in those states
+  the ``collided`` observation through two learned numbers, an affine map of the target
+  speed while the ego has not stopped since a crash (``plant.crash_adjusted``). It starts
+  as the identity, has its own optimizer group, the target speed is explored widely in those states
   (``crash_speed_std``), and the critic reads the flag too. Without it the actor cannot tell
   a post-crash state from any other, so no reward can teach it to stop.
 - A frozen copy of the BC model rides along (``reference``) for the regulariser, which
@@ -182,9 +182,9 @@ class PlanTPolicy(ActorCriticPolicy):
         cfg = dataclasses.replace(ModelConfig(**self.plant_config), dropout=0.0)
         self.actor = PlanT(cfg)
         if self._bc_state is not None:
-            # a BC checkpoint has no crash response: that one parameter keeps its start at 1
+            # a BC checkpoint has no crash response: its map keeps its start, the identity
             missing, unexpected = self.actor.load_state_dict(self._bc_state, strict=False)
-            if unexpected or set(missing) - {"crash_speed_factor"}:
+            if unexpected or set(missing) - {"crash_speed_map"}:
                 raise ValueError(
                     f"the BC weights do not fit the policy's PlanT: missing {missing}, "
                     f"unexpected {unexpected}"
@@ -195,7 +195,7 @@ class PlanTPolicy(ActorCriticPolicy):
         self.log_std = nn.Parameter(torch.full((2,), float(self.log_std_init)))
         # one group each, so the training loop can give the critic and the crash response
         # their own learning rates (SB3's update_learning_rate would set one for all groups)
-        crash = [self.actor.crash_speed_factor] if self.actor.crash_speed_factor is not None else []
+        crash = [self.actor.crash_speed_map] if self.actor.crash_speed_map is not None else []
         actor = [p for p in self.actor_parameters() if all(p is not c for c in crash)]
         groups = [
             {"params": actor, "name": "actor"},
@@ -268,7 +268,7 @@ class PlanTPolicy(ActorCriticPolicy):
         response, post-crash states (``collided``) are left out: the expert data holds none,
         and changing them is what the crash response is for."""
         sq = (mean - self.reference_plan(obs)).pow(2).mean(dim=1)
-        if self.actor.crash_speed_factor is None:
+        if self.actor.crash_speed_map is None:
             return sq.mean()
         keep = (~collided_rows(obs["collided"])).to(sq.dtype)
         return (sq * keep).sum() / keep.sum().clamp_min(1.0)
@@ -279,7 +279,7 @@ class PlanTPolicy(ActorCriticPolicy):
         if self.sampler == "plan":
             return PlanGaussian(mean, self.log_std)
         std = self.log_std.exp().expand(mean.shape[0], 2)
-        if self.actor.crash_speed_factor is not None and self.crash_speed_std > 0:
+        if self.actor.crash_speed_map is not None and self.crash_speed_std > 0:
             # after a crash, wide exploration of the target speed: the longitudinal
             # controller gives full throttle 0.5 m/s below its target, so samples 0.37 m/s
             # either side of a plan that wants to speed up again all drive alike
@@ -335,7 +335,7 @@ def parameter_drift(policy: PlanTPolicy) -> dict[str, dict[str, float]]:
     ref = dict(policy.reference.named_parameters())
     groups: dict[str, list[float]] = {}
     for name, p in policy.actor.named_parameters():
-        if name == "crash_speed_factor":  # reported by value below
+        if name == "crash_speed_map":  # starts at 0, so a relative distance means nothing: below
             continue
         top = name.split(".")[0]
         d = float((p.detach() - ref[name]).pow(2).sum())
@@ -349,7 +349,8 @@ def parameter_drift(policy: PlanTPolicy) -> dict[str, dict[str, float]]:
         for top, (d, n, k) in groups.items()
     }
     out["log_std"] = {"value": float(np.mean(policy.log_std.detach().numpy())), "parameters": 2}
-    factor = policy.actor.crash_speed_factor
-    if factor is not None:  # starts at 1
-        out["crash_speed_factor"] = {"value": float(factor.detach()), "parameters": 1}
+    speed_map = policy.actor.crash_speed_map
+    if speed_map is not None:
+        log_gain, offset = (float(v) for v in speed_map.detach())
+        out["crash_speed_map"] = {"gain": math.exp(log_gain), "offset": offset, "parameters": 2}
     return out

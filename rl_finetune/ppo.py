@@ -13,7 +13,7 @@
 - ``tb/``: TensorBoard (SB3's own names: ``rollout/``, ``train/``, ``time/``; ours:
   ``reward/<term>``, ``eval/ds``, ``eval/collisions_per_km``, ``eval/post_crash_m``,
   ``train/bc_reg``, ``train/bc_coef``, ``train/actor_frozen``,
-  ``train/crash_speed_factor``);
+  ``train/crash_speed_gain``, ``train/crash_speed_offset``);
 - ``param_drift.json``: how far each actor module moved from the BC weights.
 
 ``RegularisedPPO`` is SB3's PPO with its one ``train`` override: the clipped surrogate and
@@ -82,13 +82,11 @@ class FinetuneConfig:
     critic_warmup_iters: int = 5
     bc_coef: float = 1.0
     bc_decay_iters: int = 60
-    # The actor's learned reaction to ``collided`` (ModelConfig.crash_response): one number,
-    # the fraction of the target speed kept after a crash, from 1. Its own learning rate
-    # (linearly to 0 like the others): the actor's 1e-5 would hardly move it in a run. Off by
-    # default: in 30 720 decisions PPO did not learn to stop with it; the two-number map of
-    # commit e6987e1 did (docs/ppo.md, "Seeing the crash").
+    # The actor's learned reaction to ``collided`` (ModelConfig.crash_response): two
+    # numbers, an affine map of the target speed after a crash, from the identity. Their own
+    # learning rate (linearly to 0 like the others): the actor's 1e-5 would hardly move them.
     crash_response: bool = False
-    crash_lr: float = 0.03
+    crash_lr: float = 0.2
     # m/s: the spread of the sampled target speed while the ego has not stopped since a
     # crash (the speed_lateral sampler; fixed, not learned). 0: the log-std's, as elsewhere
     crash_speed_std: float = 3.0
@@ -241,9 +239,10 @@ class RegularisedPPO(PPO):
         record("train/bc_reg", float(np.mean(logs["bc_reg"])))
         record("train/bc_coef", bc_coef)
         record("train/actor_frozen", float(frozen))
-        factor = self.policy.actor.crash_speed_factor
-        if factor is not None:
-            record("train/crash_speed_factor", float(factor.detach()))
+        speed_map = self.policy.actor.crash_speed_map
+        if speed_map is not None:
+            record("train/crash_speed_gain", float(speed_map[0].detach().exp()))
+            record("train/crash_speed_offset", float(speed_map[1].detach()))
 
 
 # ---------------------------------------------------------------------------- callbacks

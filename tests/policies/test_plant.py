@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import pytest
@@ -180,19 +181,23 @@ def test_the_crash_response_slows_only_collided_rows_and_starts_as_no_change() -
     def speed(w: torch.Tensor) -> torch.Tensor:
         return (w[:, 3] - w[:, 2]).norm(dim=-1) / 0.25
 
-    assert torch.equal(crash_adjusted(wps, collided, torch.ones(1)), wps)  # bit for bit
-    halved = crash_adjusted(wps, collided, torch.tensor([0.5]))
+    assert torch.equal(crash_adjusted(wps, collided, torch.zeros(2)), wps)  # bit for bit
+    halved = crash_adjusted(wps, collided, torch.tensor([math.log(0.5), 0.0]))
     assert torch.equal(halved[[0, 3]], wps[[0, 3]])
     assert torch.allclose(speed(halved[[1, 2]]), 0.5 * speed(wps[[1, 2]]), atol=1e-5)
-    stop = crash_adjusted(wps, collided, torch.tensor([-0.3]))
-    assert torch.all(stop[[1, 2]] == 0)  # a stop, not a reversed plan the controller reads as speed
+    slower = crash_adjusted(wps, collided, torch.tensor([0.0, -0.5]))
+    assert torch.allclose(speed(slower[[1, 2]]), speed(wps[[1, 2]]) - 0.5, atol=1e-5)
+    # an offset below minus the (gained) speed plans a stop, not a reversed plan the
+    # controller would read as speed
+    stop = crash_adjusted(wps, collided, torch.tensor([0.0, -float(speed(wps).max()) - 0.1]))
+    assert torch.all(stop[[1, 2]] == 0)
     # the model applies it, and needs the key to do so
     model = PlanT(preset("tiny", crash_response=True)).eval()
     obs = _obs(b=2)
     with pytest.raises(KeyError, match="collided"):
         model(obs)
     with torch.no_grad():
-        model.crash_speed_factor.fill_(0.0)  # type: ignore[union-attr]
+        model.crash_speed_map[1] = -1e3  # type: ignore[index]
         out = model({**obs, "collided": torch.tensor([[0.0], [1.0]])})
         plain = PlanT(preset("tiny"))
         plain.load_state_dict(model.state_dict(), strict=False)

@@ -119,8 +119,8 @@ def test_the_crash_response_starts_at_bc_and_has_its_own_optimizer_group(bc_chec
     bc.eval()
     ppo = _ppo(bc_checkpoint, crash_response=True, crash_speed_std=3.0)
     policy = ppo.policy
-    change = policy.actor.crash_speed_factor
-    assert change is not None and change.detach().tolist() == [1.0]
+    change = policy.actor.crash_speed_map
+    assert change is not None and change.detach().tolist() == [0.0, 0.0]
     groups = {g["name"]: g["params"] for g in policy.optimizer.param_groups}
     assert [p is change for p in groups["crash"]] == [True]
     assert all(p is not change for p in groups["actor"])
@@ -131,7 +131,7 @@ def test_the_crash_response_starts_at_bc_and_has_its_own_optimizer_group(bc_chec
             np.testing.assert_allclose(action, _bc_plan(bc, obs), atol=1e-5)
     # the BC regulariser leaves out post-crash states, whose plans the response may change
     with torch.no_grad():
-        change.fill_(0.5)
+        change[1] = -0.5
     batch = policy.obs_to_tensor(observations[1])[0]
     mean = policy.mean_plan(batch)
     assert float(policy.bc_distance(batch, mean)) < 1e-10

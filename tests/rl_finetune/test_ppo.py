@@ -36,7 +36,7 @@ def test_finetune_writes_a_run_logs_its_terms_and_resumes(tiny_plant_run: Path, 
     drift = first["param_drift"]
     assert all(v["relative_l2"] == 0 for k, v in drift.items() if "relative_l2" in v)
     assert len([k for k in drift if "relative_l2" in drift[k]]) >= 5  # the actor's modules are there
-    assert drift["crash_speed_factor"]["value"] == 1  # the crash response starts at no reaction
+    assert drift["crash_speed_map"]["gain"] == 1 and drift["crash_speed_map"]["offset"] == 0  # no reaction
     again = finetune(tiny_plant_run, out, FinetuneConfig(total_decisions=96, **TINY), progress_bar=False)
     assert again["decisions"] == 96 and again["iterations"] == 3  # resumed, not restarted
     assert max(v.get("relative_l2", 0) for v in again["param_drift"].values()) > 0  # it trained
