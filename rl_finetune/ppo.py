@@ -85,7 +85,9 @@ class FinetuneConfig:
     # The actor's learned reaction to ``collided`` (ModelConfig.crash_response): two
     # numbers, an affine map of the target speed after a crash, from the identity. Their own
     # learning rate (linearly to 0 like the others): the actor's 1e-5 would hardly move them.
-    crash_response: bool = False
+    # On by default: over three seeds it cut post-crash driving to 5, 30 and 3 % of IL's,
+    # where PPO without it left it at 95 to 137 % (docs/ppo.md, "Seeing the crash").
+    crash_response: bool = True
     crash_lr: float = 0.2
     # m/s: the spread of the sampled target speed while the ego has not stopped since a
     # crash (the speed_lateral sampler; fixed, not learned). 0: the log-std's, as elsewhere
@@ -326,7 +328,7 @@ def evaluate_policy_file(
 
 def make_vec_env(cfg: FinetuneConfig) -> VecEnv:
     def factory(i: int):
-        return lambda: Monitor(make_env(cfg.suite, cfg.split, cfg.seed * 1000 + i, cfg.reward))
+        return lambda: Monitor(make_env(cfg.suite, cfg.split, cfg.seed * 1000 + i, cfg.reward, cfg.gamma))
 
     fns = [factory(i) for i in range(cfg.n_envs)]
     if cfg.vec_env == "subproc" and cfg.n_envs > 1:

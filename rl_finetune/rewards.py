@@ -10,13 +10,13 @@ weight x raw. Terms (raw value):
   impact costs twice a touch); emergency vehicles are vehicles, layout (fences) is static;
 - ``post_crash``: metres driven this decision after a collision before the ego has stopped
   (the shortcut the paper found: PlanT keeps driving after a crash);
-- ``post_crash_speeding`` (off by default): while the ego has not stopped since a crash, how far its speed at
-  the end of the decision is above a braking envelope, m/s: the speed at the impact less
-  ``ENVELOPE_DECEL`` (4 m/s^2) for every second since, floored at 0. Why: ``post_crash``
-  alone gives small changes of speed no signal, since driving a little slower after a crash
-  only defers metres until the ego stops; and PPO's per-decision noise almost never brakes
-  for long enough to stop. Above the envelope, every decision of braking pays at once, and
-  holding a slow speed stops paying as the envelope falls, so the best reply is to stop;
+- ``post_crash_braking``: potential-based shaping (Ng et al., 1999) for the same goal,
+  ``gamma x phi(next) - phi(now)`` with ``phi = -ego speed`` (m/s) while the ego has not
+  stopped since a crash and 0 otherwise. Why: metres after a crash are only deferred by
+  driving a little slower, not saved, so ``post_crash`` gives PPO's small steps no gradient
+  until a sample happens to stop the car. The shaping pays for braking at once and takes it
+  back for speeding up; it starts with a deposit of ``gamma x speed`` at the crash that a
+  stop refunds. Being a potential difference, it leaves the best policy as it was;
 - ``red_light``, ``stop_sign``: infractions counted this decision;
 - ``off_route``: metres driven off the route this decision;
 - ``comfort`` (off by default): change of the plan's target speed since the last decision,
@@ -37,14 +37,13 @@ from plantrl.envs.plan import Plan
 from plantrl.eval.metrics import collision_class
 
 IMPACT_SCALE = 5.0  # m/s
-ENVELOPE_DECEL = 4.0  # m/s^2: half of full braking (8 m/s^2), so a stop meets it with room to spare
 TERMS = (
     "progress",
     "collision_vehicle",
     "collision_pedestrian",
     "collision_static",
     "post_crash",
-    "post_crash_speeding",
+    "post_crash_braking",
     "red_light",
     "stop_sign",
     "off_route",
@@ -53,15 +52,14 @@ TERMS = (
 # Scaled so a 250 m route earns 2.5: returns stay near 1, where a fresh value head can
 # follow them within the critic warm-up. A 5 m/s vehicle impact costs as much as 200 m of
 # progress; a metre driven on after a crash ten times what a metre of progress earns. Braking
-# post_crash_speeding at -0.1 (as measured) costs 0.4 per decision for driving on at 10 m/s a
-# second after the crash, and 1.0 from 2.5 s on.
+# by 2 m/s after a crash (about what one decision of braking does) earns 0.2.
 DEFAULT_WEIGHTS = {
     "progress": 0.01,
     "collision_vehicle": -1.0,
     "collision_pedestrian": -2.0,
     "collision_static": -0.6,
     "post_crash": -0.1,
-    "post_crash_speeding": 0.0,  # off: see docs/ppo.md, "Seeing the crash"
+    "post_crash_braking": 0.1,
     "red_light": -0.5,
     "stop_sign": -0.3,
     "off_route": -0.02,
@@ -87,20 +85,25 @@ class RewardConfig:
         return cls({**DEFAULT_WEIGHTS, **weights})
 
 
+def crash_potential(events: dict[str, Any]) -> float:
+    """``phi`` of ``post_crash_braking`` at the end of a decision: minus the ego's speed while
+    it has not stopped since a crash, else 0."""
+    return -float(events["ego_speed"]) if events["crashed_unstopped"] else 0.0
+
+
 def raw_terms(
-    events: dict[str, Any], progress_gain: float, speed_change: float = 0.0, envelope: float | None = None
+    events: dict[str, Any], progress_gain: float, speed_change: float = 0.0, braking: float = 0.0
 ) -> dict[str, float]:
     """Raw value of every term for one decision's ``info["events"]``; ``progress_gain`` is
-    this decision's route progress (the events hold the total so far); ``envelope`` the
-    post-crash speed envelope at the decision's end, m/s (None: no crash to stop from)."""
+    this decision's route progress (the events hold the total so far), ``braking`` the
+    shaping's potential difference."""
     raw = dict.fromkeys(TERMS, 0.0)
     raw["progress"] = float(progress_gain)
     for c in events["collisions"]:
         if not c["ego_standing"]:
             raw[f"collision_{collision_class(c['other_class'])}"] += 1.0 + c["impact_speed"] / IMPACT_SCALE
     raw["post_crash"] = float(events["post_crash_driving_m"])
-    if envelope is not None and events["crashed_unstopped"]:
-        raw["post_crash_speeding"] = max(0.0, float(events["ego_speed"]) - envelope)
+    raw["post_crash_braking"] = float(braking)
     raw["red_light"] = float(len(events["red_lights"]))
     raw["stop_sign"] = float(len(events["stop_signs"]))
     raw["off_route"] = float(events["off_route_m"])
@@ -109,34 +112,31 @@ def raw_terms(
 
 
 class RewardShaper:
-    """Weighted terms decision by decision over one episode (it remembers the progress and
-    target speed of the decision before, and the time and speed of the last crash not yet
-    followed by a stop)."""
+    """Weighted terms decision by decision over one episode (it remembers the progress, the
+    target speed and the crash potential of the decision before). ``gamma`` is the shaping's
+    discount: it must be the RL algorithm's own for the best policy to stay as it was."""
 
-    def __init__(self, cfg: RewardConfig | None = None) -> None:
+    def __init__(self, cfg: RewardConfig | None = None, gamma: float = 0.99) -> None:
+        if not 0 < gamma <= 1:
+            raise ValueError(f"RewardShaper: gamma must be in (0, 1], got {gamma}")
         self.cfg = cfg or RewardConfig()
+        self.gamma = gamma
         self.reset()
 
     def reset(self) -> None:
         self._progress = 0.0
         self._speed: float | None = None
-        self._crash: tuple[float, float] | None = None  # (t, ego speed) of the crash to stop from
+        self._potential = 0.0  # an episode starts with no crash
 
     def step(self, events: dict[str, Any], target_speed: float) -> dict[str, float]:
         gain = float(events["progress_m"]) - self._progress
         self._progress = float(events["progress_m"])
         change = 0.0 if self._speed is None else target_speed - self._speed
         self._speed = target_speed
-        moving_hits = [c for c in events["collisions"] if not c["ego_standing"]]
-        if moving_hits:  # a new crash restarts the envelope from its impact
-            self._crash = (float(moving_hits[-1]["t"]), float(moving_hits[-1]["ego_speed"]))
-        envelope = None
-        if self._crash is not None:
-            t0, v0 = self._crash
-            envelope = max(0.0, v0 - ENVELOPE_DECEL * (float(events["t"]) - t0))
-        if not events["crashed_unstopped"]:
-            self._crash = None
-        raw = raw_terms(events, gain, change, envelope)
+        potential = crash_potential(events)
+        braking = self.gamma * potential - self._potential
+        self._potential = potential
+        raw = raw_terms(events, gain, change, braking)
         return {name: self.cfg.weights.get(name, 0.0) * value for name, value in raw.items()}
 
 
@@ -144,9 +144,9 @@ class RewardWrapper(gym.Wrapper):
     """Replaces the env's zero reward by the weighted terms; ``info["reward_terms"]`` holds
     each term's weighted value (the trainer logs them as ``reward/<name>``)."""
 
-    def __init__(self, env: gym.Env, cfg: RewardConfig | None = None) -> None:
+    def __init__(self, env: gym.Env, cfg: RewardConfig | None = None, gamma: float = 0.99) -> None:
         super().__init__(env)
-        self.shaper = RewardShaper(cfg)
+        self.shaper = RewardShaper(cfg, gamma)
 
     def reset(self, **kwargs: Any):
         self.shaper.reset()

@@ -55,5 +55,8 @@ class SuiteEnv(gym.Env):
         return self.current.step(action)
 
 
-def make_env(suite: str, split: str, shuffle_seed: int, reward: RewardConfig | None = None) -> gym.Env:
-    return RewardWrapper(SuiteEnv(suite, split, shuffle_seed), reward)
+def make_env(
+    suite: str, split: str, shuffle_seed: int, reward: RewardConfig | None = None, gamma: float = 0.99
+) -> gym.Env:
+    """The suite env with the fine-tuning reward; ``gamma``: PPO's, for the reward's shaping."""
+    return RewardWrapper(SuiteEnv(suite, split, shuffle_seed), reward, gamma)

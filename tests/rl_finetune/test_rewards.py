@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 
@@ -95,28 +93,25 @@ def test_unknown_or_non_finite_weights_raise() -> None:
         RewardConfig.with_weights(progress=float(np.nan))
 
 
-def test_after_a_crash_speed_above_a_falling_envelope_costs_until_the_ego_stops() -> None:
-    hit = Collision(
-        t=1.0, other_id=7, other_class="vehicle", other_kind="car", impact_speed=4.0,
-        ego_speed=10.0, ego_standing=False, x=0.0, y=0.0,
-    )  # fmt: skip
-    # (t at the decision's end, ego speed, not stopped since the crash)
-    states = [(1.0, 10.0, True), (1.5, 10.0, True), (2.0, 6.0, True), (3.0, 4.0, True), (3.5, 0.05, False)]
+def test_the_braking_shaping_pays_for_braking_after_a_crash_and_sums_to_nothing_by_the_stop() -> None:
+    crash = [_collision("vehicle", 4.0)]
+    speeds = [10.0, 8.0, 8.0, 5.0, 7.0, 3.0, 0.05]
+    unstopped = [False, True, True, True, True, True, False]  # crash at step 1, stopped at step 6
     episode = [
-        StepEvents(t=t, ego_speed=v, crashed_unstopped=u, collisions=[hit] if k == 0 else [])
-        for k, (t, v, u) in enumerate(states)
+        StepEvents(ego_speed=v, crashed_unstopped=u, collisions=crash if i == 1 else [])
+        for i, (v, u) in enumerate(zip(speeds, unstopped, strict=True))
     ]
-    episode.insert(0, StepEvents(t=0.75, ego_speed=10.0))  # before the crash: nothing
-    w = -0.1
-    cfg = RewardConfig.with_weights(post_crash_speeding=w)
-    raw = [t["post_crash_speeding"] / w for t in _run(cfg, episode)]
-    # the envelope: 10 m/s at the impact, 4 m/s^2 less every second
-    assert raw == pytest.approx([0.0, 0.0, 10.0 - 8.0, 0.0, 4.0 - 2.0, 0.0])
-    # a second crash restarts the envelope from its own impact
-    second = dataclasses.replace(hit, t=9.0, ego_speed=8.0)
-    later = [
-        StepEvents(t=9.0, ego_speed=8.0, crashed_unstopped=True, collisions=[second]),
-        StepEvents(t=10.0, ego_speed=8.0, crashed_unstopped=True),
+    gamma = 0.99
+    shaper = RewardShaper(RewardConfig(), gamma)
+    raw = [
+        shaper.step(e.to_dict(), 10.0)["post_crash_braking"] / DEFAULT_WEIGHTS["post_crash_braking"]
+        for e in episode
     ]
-    assert _run(cfg, [*episode, *later])[-1]["post_crash_speeding"] == pytest.approx(w * 4.0)
-    assert all(t["post_crash_speeding"] == 0 for t in _run(RewardConfig(), episode))  # off by default
+    assert raw[0] == 0  # no crash yet
+    assert raw[1] == pytest.approx(-gamma * 8.0)  # the deposit at the crash
+    assert raw[3] > 0 > raw[4]  # braking earns, speeding up costs
+    assert raw[6] == pytest.approx(3.0)  # the stop refunds what is left
+    # a potential difference: discounted, it sums to 0 from before the crash to the stop
+    assert sum(gamma**t * r for t, r in enumerate(raw)) == pytest.approx(0.0, abs=1e-9)
+    with pytest.raises(ValueError, match="gamma"):
+        RewardShaper(RewardConfig(), 0.0)
