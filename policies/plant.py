@@ -83,7 +83,7 @@ class ModelConfig:
     # ablation with the original PlanT's range, in training and driving alike.
     object_range: str = "ellipse"
     # A learned reaction to the ``collided`` observation (see ``crash_adjusted``): off for BC,
-    # whose expert data holds no post-crash driving; PPO fine-tuning may turn it on
+    # whose expert data holds no post-crash driving; PPO fine-tuning turns it on by default
     # (``FinetuneConfig.crash_response``).
     crash_response: bool = False
 

@@ -8,12 +8,13 @@
 - Critic: its own PlanT encoder, initialised from the BC backbone, pooled query tokens plus
   the privileged keys the actor never reads (ego speed, time since the last collision,
   remaining route) into a small MLP. No value-loss gradient can reach the actor.
-- Crash response (``ModelConfig.crash_response``, an option of fine-tuning): the actor reads
-  the ``collided`` observation through two learned numbers, an affine map of the target
-  speed while the ego has not stopped since a crash (``plant.crash_adjusted``). It starts
-  as the identity, has its own optimizer group, the target speed is explored widely in those states
-  (``crash_speed_std``), and the critic reads the flag too. Without it the actor cannot tell
-  a post-crash state from any other, so no reward can teach it to stop.
+- Crash response (``ModelConfig.crash_response``, on by default in fine-tuning): the actor
+  reads the ``collided`` observation through two learned numbers, an affine map of the
+  target speed while the ego has not stopped since a crash (``plant.crash_adjusted``). It
+  starts as the identity and has its own optimizer group; the target speed is explored
+  widely in those states (``crash_speed_std``), and the critic reads the flag too. Without
+  it the actor cannot tell a post-crash state from any other, so no reward can teach it to
+  stop.
 - A frozen copy of the BC model rides along (``reference``) for the regulariser, which
   leaves post-crash states out when the crash response is on.
 - Two samplers (what PPO explores over, measured in docs/ppo.md):
