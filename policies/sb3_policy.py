@@ -336,7 +336,7 @@ def parameter_drift(policy: PlanTPolicy) -> dict[str, dict[str, float]]:
     ref = dict(policy.reference.named_parameters())
     groups: dict[str, list[float]] = {}
     for name, p in policy.actor.named_parameters():
-        if name == "crash_speed_map":  # starts at 0, so a relative distance means nothing: below
+        if name == "crash_speed_map":  # given as gain and offset below: from 0, a relative L2 means nothing
             continue
         top = name.split(".")[0]
         d = float((p.detach() - ref[name]).pow(2).sum())

@@ -22,7 +22,7 @@ TINY = dict(
     critic_warmup_iters=1,
     bc_decay_iters=2,
     torch_threads=1,
-    crash_response=True,  # the option's path: it, too, must start exactly at BC
+    crash_response=True,  # the default, named so this path stays tested: it, too, starts at BC
 )
 
 
