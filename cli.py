@@ -257,7 +257,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.what == "ppo":
         from plantrl.rl_finetune.benchmark import run as run_ppo
 
-        result = run_ppo(args.preset, args.decisions, args.n_envs, args.vec_env, args.threads)
+        result = run_ppo(
+            args.preset, args.decisions, args.n_envs, args.vec_env, args.threads, args.critic_token
+        )
     else:
         from plantrl.envs.benchmark import run
 
@@ -421,6 +423,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--n-envs", type=int, default=2, help="ppo: parallel envs")
     p.add_argument("--vec-env", default="subproc", choices=["subproc", "dummy"])
     p.add_argument("--threads", type=int, default=2, help="ppo: torch threads of the learner")
+    p.add_argument(
+        "--critic-token", default="value", choices=["value", "plan"], help="ppo: what the critic reads"
+    )
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(fn=cmd_bench)
     return parser

@@ -283,7 +283,12 @@ class PlanT(nn.Module):
         self.register_buffer("speed_bins", torch.tensor(SPEED_BINS), persistent=False)
         self.register_buffer("token_classes", torch.tensor([int(c) for c in TOKEN_CLASSES]), persistent=False)
 
-    def embed(self, obs: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
+    def embed(
+        self, obs: dict[str, torch.Tensor], queries: torch.Tensor | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Tokens (B, T, H) and their padding mask (B, T). ``queries`` (1, Q, H): other
+        query tokens in place of the plan's (the PPO critic's value token)."""
+        queries = self.query if queries is None else queries
         objects = obs["objects"].float() / self.object_scale
         cls = obs["object_class"].long()
         b, n, _ = objects.shape
@@ -294,8 +299,8 @@ class PlanT(nn.Module):
         pad_objects = ~self.object_visible(obs)
         route = self.route_embed(obs["route"].float().reshape(b, -1) / ROUTE_SCALE).unsqueeze(1)
         speed = self.speed_embed(obs["speed_limit"].long().reshape(b)).unsqueeze(1)
-        parts = [self.query.expand(b, -1, -1) + self.type_embed.weight[0]]
-        pads = [torch.zeros(b, self.n_query, dtype=torch.bool, device=cls.device)]
+        parts = [queries.expand(b, -1, -1) + self.type_embed.weight[0]]
+        pads = [torch.zeros(b, queries.shape[1], dtype=torch.bool, device=cls.device)]
         if self.map_encoder is not None:
             parts.append(self.map_encoder(obs["map"]).unsqueeze(1) + self.type_embed.weight[1])
             pads.append(torch.zeros(b, 1, dtype=torch.bool, device=cls.device))
@@ -321,11 +326,12 @@ class PlanT(nn.Module):
         return self.n_query + (1 if self.map_encoder is not None else 0) + 2
 
     def encode(
-        self, obs: dict[str, torch.Tensor], need_attention: bool = False
+        self, obs: dict[str, torch.Tensor], need_attention: bool = False, queries: torch.Tensor | None = None
     ) -> tuple[torch.Tensor, torch.Tensor | None]:
         """The encoded sequence (B, T, H) after the final norm, and the last layer's
-        attention weights (B, T, T) when asked for. The query tokens come first."""
-        x, pad = self.embed(obs)
+        attention weights (B, T, T) when asked for. The query tokens (the plan's, or
+        ``queries``) come first."""
+        x, pad = self.embed(obs, queries)
         weights = None
         for i, block in enumerate(self.blocks):
             last = i == len(self.blocks) - 1

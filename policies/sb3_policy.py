@@ -5,9 +5,13 @@
   features extractor on the path (the observation is a Dict of Boxes, never one-hot encoded
   or rescaled, and every Box bound contains what the env emits, so SB3's action clipping
   and observation handling leave the BC network's inputs and outputs as they were).
-- Critic: its own PlanT encoder, initialised from the BC backbone, pooled query tokens plus
-  the privileged keys the actor never reads (ego speed, time since the last collision,
-  remaining route) into a small MLP. No value-loss gradient can reach the actor.
+- Critic: its own PlanT encoder, initialised from the BC backbone, read through one learned
+  value token (``critic_token="value"``, the default; it starts as the mean of the BC
+  model's plan queries) or through the plan's 28 query tokens pooled (``"plan"``), plus the
+  privileged keys the actor never reads (ego speed, time since the last collision,
+  remaining route), into a small MLP. No value-loss gradient can reach the actor. The value
+  token makes the critic's sequence about a third as long as the actor's, which is most of
+  what took PPO past twice the reference's decisions/s (docs/ppo.md, "Throughput").
 - Crash response (``ModelConfig.crash_response``, on by default in fine-tuning): the actor
   reads the ``collided`` observation through two learned numbers, an affine map of the
   target speed while the ego has not stopped since a crash (``plant.crash_adjusted``). It
@@ -48,6 +52,7 @@ from plantrl.envs.controllers import N_PATH, N_WAYPOINTS, WAYPOINT_DT
 from plantrl.policies.plant import INPUT_KEYS, ModelConfig, PlanT, collided_rows, plan_vector, trim_padding
 
 SAMPLERS = ("plan", "speed_lateral")
+CRITIC_TOKENS = ("value", "plan")
 PRIVILEGED_KEYS = ("ego_speed", "time_since_collision", "remaining_route")
 LATERAL_POINT = 5  # path point (m ahead) whose lateral offset the low-dimensional sampler moves
 PATH_DIMS = 2 * N_PATH
@@ -152,10 +157,13 @@ class PlanTPolicy(ActorCriticPolicy):
         sampler: str = "speed_lateral",
         log_std_init: float = -2.0,
         crash_speed_std: float = 0.0,
+        critic_token: str = "value",
         **kwargs: Any,
     ) -> None:
         if sampler not in SAMPLERS:
             raise ValueError(f"sampler must be one of {SAMPLERS}, got {sampler!r}")
+        if critic_token not in CRITIC_TOKENS:
+            raise ValueError(f"critic_token must be one of {CRITIC_TOKENS}, got {critic_token!r}")
         if not isinstance(observation_space, spaces.Dict) or not {"objects", "route"} <= set(
             observation_space.spaces
         ):
@@ -163,6 +171,7 @@ class PlanTPolicy(ActorCriticPolicy):
         self.plant_config = dict(plant_config)
         self.sampler = sampler
         self.crash_speed_std = crash_speed_std  # m/s, fixed; 0: the log-std's as elsewhere
+        self.critic_token = critic_token
         self._bc_state = bc_state
         self._privileged = set(PRIVILEGED_KEYS) <= set(observation_space.spaces)
         kwargs.pop("ortho_init", None)
@@ -191,6 +200,12 @@ class PlanTPolicy(ActorCriticPolicy):
                     f"unexpected {unexpected}"
                 )
         self.critic = copy.deepcopy(self.actor)
+        # (1, 1, H), or None: the critic reads the plan's query tokens
+        self.value_query = (
+            nn.Parameter(self.actor.query.detach().mean(dim=1, keepdim=True).clone())
+            if self.critic_token == "value"
+            else None
+        )
         self.reference = copy.deepcopy(self.actor).requires_grad_(False).eval()
         self.value_head = ValueHead(cfg.hidden, self._privileged, collided=cfg.crash_response)
         self.log_std = nn.Parameter(torch.full((2,), float(self.log_std_init)))
@@ -201,7 +216,7 @@ class PlanTPolicy(ActorCriticPolicy):
         groups = [
             {"params": actor, "name": "actor"},
             {
-                "params": list(self.critic.parameters()) + list(self.value_head.parameters()),
+                "params": self.critic_parameters(),
                 "name": "critic",
             },
         ]
@@ -221,6 +236,10 @@ class PlanTPolicy(ActorCriticPolicy):
     def actor_parameters(self) -> list[nn.Parameter]:
         return [*self.actor.parameters(), self.log_std]
 
+    def critic_parameters(self) -> list[nn.Parameter]:
+        token = [self.value_query] if self.value_query is not None else []
+        return [*self.critic.parameters(), *token, *self.value_head.parameters()]
+
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
         for key in ("net_arch", "activation_fn", "ortho_init", "use_sde", "full_std", "use_expln"):
@@ -231,6 +250,7 @@ class PlanTPolicy(ActorCriticPolicy):
             sampler=self.sampler,
             log_std_init=self.log_std_init,
             crash_speed_std=self.crash_speed_std,
+            critic_token=self.critic_token,
         )
         return data
 
@@ -290,6 +310,9 @@ class PlanTPolicy(ActorCriticPolicy):
         return SpeedLateralGaussian(mean, std)
 
     def predict_values(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:  # type: ignore[override]
+        if self.value_query is not None:
+            x, _ = self.critic.encode(self._actor_obs(obs), queries=self.value_query)
+            return self.value_head(x[:, 0], obs)
         x, _ = self.critic.encode(self._actor_obs(obs))
         return self.value_head(x[:, : self.critic.n_query].mean(dim=1), obs)
 

@@ -29,13 +29,13 @@ from plantrl.policies.plant import PlanT, preset
 
 
 def bench_plant_ppo(
-    model_preset: str, decisions: int, n_envs: int, vec_env: str, threads: int
+    model_preset: str, decisions: int, n_envs: int, vec_env: str, threads: int, critic_token: str = "value"
 ) -> dict[str, Any]:
     from plantrl.policies.sb3_policy import PlanTPolicy
     from plantrl.rl_finetune.ppo import FinetuneConfig, RegularisedPPO, make_vec_env
 
     torch.set_num_threads(threads)
-    cfg = FinetuneConfig(n_envs=n_envs, vec_env=vec_env, torch_threads=threads)
+    cfg = FinetuneConfig(n_envs=n_envs, vec_env=vec_env, torch_threads=threads, critic_token=critic_token)
     n_steps = max(cfg.batch_size // n_envs, min(cfg.n_steps, decisions // n_envs))
     cfg = dataclasses.replace(cfg, n_steps=n_steps)
     with tempfile.TemporaryDirectory() as tmp:
@@ -49,7 +49,14 @@ def bench_plant_ppo(
                 batch_size=cfg.batch_size,
                 n_epochs=cfg.n_epochs,
                 learning_rate=cfg.lr,
-                policy_kwargs=PlanTPolicy.kwargs_from_checkpoint(ckpt),
+                policy_kwargs=PlanTPolicy.kwargs_from_checkpoint(
+                    ckpt,
+                    sampler=cfg.sampler,
+                    log_std_init=cfg.resolved_log_std_init,
+                    crash_response=cfg.crash_response,
+                    crash_speed_std=cfg.crash_speed_std,
+                    critic_token=cfg.critic_token,
+                ),
                 critic_warmup_iters=0,
                 bc_coef=cfg.bc_coef,
                 device="cpu",
@@ -65,6 +72,7 @@ def bench_plant_ppo(
         "n_envs": n_envs,
         "vec_env": vec_env,
         "torch_threads": threads,
+        "critic_token": critic_token,
         "n_steps": n_steps,
         "env_steps": steps,
         "seconds": wall,
@@ -102,8 +110,9 @@ def run(
     n_envs: int = 2,
     vec_env: str = "subproc",
     threads: int = 2,
+    critic_token: str = "value",
 ) -> dict[str, Any]:
-    ours = bench_plant_ppo(model_preset, decisions, n_envs, vec_env, threads)
+    ours = bench_plant_ppo(model_preset, decisions, n_envs, vec_env, threads, critic_token)
     reference = bench_highway_mlp(max(256, decisions // 4), n_steps=256)
     return {
         "plant_ppo": ours,

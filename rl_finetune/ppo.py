@@ -47,7 +47,7 @@ from tqdm import tqdm
 from plantrl import atomic
 from plantrl.policies import checkpoint
 from plantrl.policies.plant import ModelConfig, PlanT
-from plantrl.policies.sb3_policy import SAMPLERS, PlanTPolicy, parameter_drift
+from plantrl.policies.sb3_policy import CRITIC_TOKENS, SAMPLERS, PlanTPolicy, parameter_drift
 from plantrl.rl_finetune.rewards import TERMS, RewardConfig
 from plantrl.rl_finetune.suite_env import make_env
 
@@ -76,6 +76,10 @@ class FinetuneConfig:
     ent_coef: float = 0.0
     target_kl: float | None = 0.02  # SB3's early stop of an update (None: off)
     sampler: str = "speed_lateral"
+    # What the critic reads its encoder through (policies/sb3_policy.py): "value", one
+    # learned token, or "plan", the plan's 28 query tokens pooled (the earlier default;
+    # PPO runs about a quarter slower with it, docs/ppo.md "Throughput")
+    critic_token: str = "value"
     # None: per sampler. "plan": -2 (0.14 m per plan number, about 0.8 m/s on the target
     # speed); "speed_lateral": -1 (0.37 m/s and 0.37 m), of the same order where it matters
     log_std_init: float | None = None
@@ -117,6 +121,10 @@ class FinetuneConfig:
             )
         if self.sampler not in SAMPLERS:
             raise ValueError(f"FinetuneConfig.sampler must be one of {SAMPLERS}, got {self.sampler!r}")
+        if self.critic_token not in CRITIC_TOKENS:
+            raise ValueError(
+                f"FinetuneConfig.critic_token must be one of {CRITIC_TOKENS}, got {self.critic_token!r}"
+            )
         if self.split == "probe" or self.eval_split == "probe":
             raise ValueError("probe seeds are for the insight probes only")
 
@@ -379,6 +387,7 @@ def finetune(init: Path, out: Path, cfg: FinetuneConfig, progress_bar: bool = Tr
                     log_std_init=cfg.resolved_log_std_init,
                     crash_response=cfg.crash_response,
                     crash_speed_std=cfg.crash_speed_std,
+                    critic_token=cfg.critic_token,
                 ),
                 critic_warmup_iters=cfg.critic_warmup_iters,
                 bc_coef=cfg.bc_coef,

@@ -4,6 +4,7 @@ samplers consistent, critic isolated from the actor, save/load round trip."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -30,7 +31,7 @@ def _env() -> PlanTDrivingEnv:
 
 
 def _ppo(
-    bc_checkpoint: Path, sampler: str = "speed_lateral", crash_response: bool | None = None, **extra: float
+    bc_checkpoint: Path, sampler: str = "speed_lateral", crash_response: bool | None = None, **extra: Any
 ) -> PPO:
     venv = DummyVecEnv([_env])
     kwargs = PlanTPolicy.kwargs_from_checkpoint(
@@ -98,6 +99,29 @@ def test_the_value_loss_reaches_the_critic_only(bc_checkpoint: Path) -> None:
     ppo.policy.predict_values(obs).sum().backward()
     assert all(p.grad is None or not p.grad.any() for p in ppo.policy.actor_parameters())
     assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in ppo.policy.critic.parameters())
+
+
+@pytest.mark.parametrize("critic_token", ["value", "plan"])
+def test_either_critic_reads_the_privileged_keys_and_leaves_the_plans_alone(
+    bc_checkpoint: Path, critic_token: str
+) -> None:
+    bc, _ = checkpoint.load(bc_checkpoint)
+    ppo = _ppo(bc_checkpoint, critic_token=critic_token)
+    policy = ppo.policy
+    obs = policy.obs_to_tensor(_recorded_observations(2)[1])[0]
+    with torch.no_grad():
+        value = policy.predict_values(obs)
+        faster = policy.predict_values({**obs, "ego_speed": obs["ego_speed"] + 5.0})
+    assert value.shape == (1, 1) and not torch.equal(value, faster)
+    critic_group = next(g["params"] for g in policy.optimizer.param_groups if g["name"] == "critic")
+    if critic_token == "value":  # one token, from the mean of the BC queries, trained with the critic
+        assert policy.value_query is not None and policy.value_query.shape == (1, 1, bc.cfg.hidden)
+        assert torch.allclose(policy.value_query, bc.query.mean(dim=1, keepdim=True))
+        assert any(p is policy.value_query for p in critic_group)
+    else:
+        assert policy.value_query is None
+    action, _ = ppo.predict(_recorded_observations(2)[1], deterministic=True)
+    np.testing.assert_allclose(action, _bc_plan(bc.eval(), _recorded_observations(2)[1]), atol=1e-5)
 
 
 def test_sb3_save_and_load_round_trip(bc_checkpoint: Path, tmp_path: Path) -> None:
