@@ -46,7 +46,7 @@ from tqdm import tqdm
 
 from plantrl import atomic
 from plantrl.policies import checkpoint
-from plantrl.policies.plant import ModelConfig, PlanT
+from plantrl.policies.plant import ModelConfig, PlanT, collided_rows
 from plantrl.policies.sb3_policy import CRITIC_TOKENS, SAMPLERS, PlanTPolicy, parameter_drift
 from plantrl.rl_finetune.rewards import TERMS, RewardConfig
 from plantrl.rl_finetune.suite_env import make_env
@@ -96,6 +96,9 @@ class FinetuneConfig:
     # m/s: the spread of the sampled target speed while the ego has not stopped since a
     # crash (the speed_lateral sampler; fixed, not learned). 0: the log-std's, as elsewhere
     crash_speed_std: float = 3.0
+    # Subtract, within each minibatch, the mean advantage of its post-crash rows from theirs
+    # (``centred_within_crashes``).
+    crash_baseline: bool = False
     eval_every: int = 5  # iterations; 0: never
     eval_routes: int = 22  # the first routes of the eval split (2 per short family)
     eval_workers: int = 2
@@ -144,6 +147,22 @@ class FinetuneConfig:
         return cls(**d)
 
 
+def centred_within_crashes(adv: torch.Tensor, obs: dict[str, torch.Tensor]) -> torch.Tensor:
+    """Advantages with the post-crash rows' own mean taken out of theirs.
+
+    The crash response learns from a few post-crash rows per minibatch. What sets their
+    advantage is mostly how far the critic is off in those rare states, the same for every
+    action, while the part the sampled speed decides is small. A baseline per group of
+    states, which does not depend on the action, leaves the policy gradient as it was in
+    expectation and removes that shared part. Needs two post-crash rows or more."""
+    if "collided" not in obs:
+        return adv
+    crashed = collided_rows(obs["collided"])
+    if int(crashed.sum()) < 2:
+        return adv
+    return torch.where(crashed, adv - adv[crashed].mean(), adv)
+
+
 class RegularisedPPO(PPO):
     """PPO with critic warm-up, a decaying BC regulariser and per-group learning rates."""
 
@@ -157,6 +176,7 @@ class RegularisedPPO(PPO):
         bc_decay_iters: int = 1,
         critic_lr_scale: float = 10.0,
         crash_lr_scale: float = 1.0,
+        crash_baseline: bool = False,
         **kwargs: Any,
     ) -> None:
         self.critic_warmup_iters = critic_warmup_iters
@@ -164,6 +184,7 @@ class RegularisedPPO(PPO):
         self.bc_decay_iters = max(1, bc_decay_iters)
         self.critic_lr_scale = critic_lr_scale
         self.crash_lr_scale = crash_lr_scale
+        self.crash_baseline = crash_baseline
         self.iterations_trained = 0
         super().__init__(*args, **kwargs)
 
@@ -197,6 +218,8 @@ class RegularisedPPO(PPO):
                 adv = batch.advantages
                 if self.normalize_advantage and len(adv) > 1:
                     adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+                if self.crash_baseline:
+                    adv = centred_within_crashes(adv, obs)  # type: ignore[arg-type]
                 log_ratio = log_prob - batch.old_log_prob
                 ratio = torch.exp(log_ratio)
                 pg_loss = -torch.min(adv * ratio, adv * ratio.clamp(1 - clip, 1 + clip)).mean()
@@ -394,6 +417,7 @@ def finetune(init: Path, out: Path, cfg: FinetuneConfig, progress_bar: bool = Tr
                 bc_decay_iters=cfg.bc_decay_iters,
                 critic_lr_scale=cfg.critic_lr_scale,
                 crash_lr_scale=cfg.crash_lr / cfg.lr,
+                crash_baseline=cfg.crash_baseline,
                 seed=cfg.seed,
                 device="cpu",
                 verbose=0,

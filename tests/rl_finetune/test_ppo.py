@@ -6,9 +6,10 @@ import json
 from pathlib import Path
 
 import pytest
+import torch
 
 from plantrl.eval.benchmark import run_route
-from plantrl.rl_finetune.ppo import FinetuneConfig, finetune
+from plantrl.rl_finetune.ppo import FinetuneConfig, centred_within_crashes, finetune
 
 TINY = dict(
     n_envs=2,
@@ -24,6 +25,18 @@ TINY = dict(
     torch_threads=1,
     crash_response=True,  # the default, named so this path stays tested: it, too, starts at BC
 )
+
+
+def test_the_crash_baseline_centres_the_post_crash_rows_only() -> None:
+    adv = torch.tensor([1.0, -2.0, -4.0, 3.0, -3.0])
+    collided = torch.tensor([[0.0], [1.0], [1.0], [0.0], [1.0]])
+    out = centred_within_crashes(adv, {"collided": collided})
+    crashed = collided.reshape(-1) > 0.5
+    assert torch.equal(out[~crashed], adv[~crashed])
+    assert torch.allclose(out[crashed], torch.tensor([1.0, -1.0, 0.0]))  # -2, -4, -3 less their mean
+    one = torch.tensor([[0.0], [1.0], [0.0], [0.0], [0.0]])
+    assert torch.equal(centred_within_crashes(adv, {"collided": one}), adv)  # no baseline from one row
+    assert torch.equal(centred_within_crashes(adv, {}), adv)
 
 
 def test_finetune_writes_a_run_logs_its_terms_and_resumes(tiny_plant_run: Path, tmp_path: Path) -> None:
