@@ -20,8 +20,9 @@
 value loss as SB3 computes them, plus (1) a critic warm-up, the actor frozen for the first
 ``critic_warmup_iters`` iterations while the fresh value head learns, (2) a regulariser
 ``bc_coef x mean((plan - plan_BC)^2)`` toward the frozen BC plan whose coefficient decays
-linearly to 0 over ``bc_decay_iters`` iterations, and (3) separate learning rates for actor
-and critic (the critic's ``critic_lr_scale`` times higher; SB3 would set one for all).
+linearly to 0 over ``bc_decay_iters`` iterations, (3) separate learning rates for actor
+and critic (the critic's ``critic_lr_scale`` times higher; SB3 would set one for all);
+optionally (4) a baseline of its own for the post-crash rows (``crash_baseline``).
 """
 
 from __future__ import annotations
@@ -97,7 +98,9 @@ class FinetuneConfig:
     # crash (the speed_lateral sampler; fixed, not learned). 0: the log-std's, as elsewhere
     crash_speed_std: float = 3.0
     # Subtract, within each minibatch, the mean advantage of its post-crash rows from theirs
-    # (``centred_within_crashes``).
+    # (``centred_within_crashes``). Off by default: with it the map learned to stop in every
+    # seed tried, but DS fell below IL + 3 and collisions rose (docs/ppo.md, "A baseline
+    # for the post-crash rows").
     crash_baseline: bool = False
     eval_every: int = 5  # iterations; 0: never
     eval_routes: int = 22  # the first routes of the eval split (2 per short family)
