@@ -140,6 +140,18 @@ class FinetuneConfig:
             return self.log_std_init
         return {"plan": -2.0, "speed_lateral": -1.0}[self.sampler]
 
+    def policy_kwargs(self, init: Path) -> dict[str, Any]:
+        """PPO's ``policy_kwargs``: ``PlanTPolicy`` built from the checkpoint ``init`` with
+        this config's sampler, log-std, crash response and critic."""
+        return PlanTPolicy.kwargs_from_checkpoint(
+            init,
+            sampler=self.sampler,
+            log_std_init=self.resolved_log_std_init,
+            crash_response=self.crash_response,
+            crash_speed_std=self.crash_speed_std,
+            critic_token=self.critic_token,
+        )
+
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 
@@ -407,14 +419,7 @@ def finetune(init: Path, out: Path, cfg: FinetuneConfig, progress_bar: bool = Tr
                 max_grad_norm=cfg.max_grad_norm,
                 target_kl=cfg.target_kl,
                 tensorboard_log=str(out / "tb"),
-                policy_kwargs=PlanTPolicy.kwargs_from_checkpoint(
-                    ckpt,
-                    sampler=cfg.sampler,
-                    log_std_init=cfg.resolved_log_std_init,
-                    crash_response=cfg.crash_response,
-                    crash_speed_std=cfg.crash_speed_std,
-                    critic_token=cfg.critic_token,
-                ),
+                policy_kwargs=cfg.policy_kwargs(ckpt),
                 critic_warmup_iters=cfg.critic_warmup_iters,
                 bc_coef=cfg.bc_coef,
                 bc_decay_iters=cfg.bc_decay_iters,
