@@ -340,7 +340,13 @@ class PlanT(nn.Module):
                 weights = w
         return self.norm(x), weights
 
-    def forward(self, obs: dict[str, torch.Tensor], need_attention: bool = False) -> dict[str, torch.Tensor]:
+    def forward(
+        self, obs: dict[str, torch.Tensor], need_attention: bool = False, isolate_crash_rows: bool = False
+    ) -> dict[str, torch.Tensor]:
+        """The plan (and forecasts) of a batch. ``isolate_crash_rows`` (fine-tuning with a
+        crash response only) gives the same values, but in the rows where ``collided`` is set
+        the head's plan enters as a constant: gradients from those rows reach the crash
+        response's two numbers and nothing else of the network."""
         x, weights = self.encode(obs, need_attention)
         q = x[:, : self.n_query]
         out: dict[str, torch.Tensor] = {}
@@ -370,6 +376,10 @@ class PlanT(nn.Module):
         if self.crash_speed_map is not None:
             if "collided" not in obs:
                 raise KeyError("a PlanT with crash_response needs the 'collided' observation key")
+            if isolate_crash_rows:
+                crashed = collided_rows(obs["collided"]).view(-1, 1, 1)
+                for key in ("path", "waypoints"):
+                    out[key] = torch.where(crashed, out[key].detach(), out[key])
             out["waypoints"] = crash_adjusted(out["waypoints"], obs["collided"], self.crash_speed_map)
         if need_attention:
             assert weights is not None

@@ -18,7 +18,8 @@
   starts as the identity and has its own optimizer group; the target speed is explored
   widely in those states (``crash_speed_std``), and the critic reads the flag too. Without
   it the actor cannot tell a post-crash state from any other, so no reward can teach it to
-  stop.
+  stop. With ``isolate_crash_rows`` the post-crash rows train the response alone: the
+  planner's weights learn from the other rows only (``PlanT.forward``).
 - A frozen copy of the BC model rides along (``reference``) for the regulariser, which
   leaves post-crash states out when the crash response is on.
 - Two samplers (what PPO explores over, measured in docs/ppo.md):
@@ -158,6 +159,7 @@ class PlanTPolicy(ActorCriticPolicy):
         log_std_init: float = -2.0,
         crash_speed_std: float = 0.0,
         critic_token: str = "value",
+        isolate_crash_rows: bool = False,
         **kwargs: Any,
     ) -> None:
         if sampler not in SAMPLERS:
@@ -172,6 +174,7 @@ class PlanTPolicy(ActorCriticPolicy):
         self.sampler = sampler
         self.crash_speed_std = crash_speed_std  # m/s, fixed; 0: the log-std's as elsewhere
         self.critic_token = critic_token
+        self.isolate_crash_rows = isolate_crash_rows
         self._bc_state = bc_state
         self._privileged = set(PRIVILEGED_KEYS) <= set(observation_space.spaces)
         kwargs.pop("ortho_init", None)
@@ -190,6 +193,8 @@ class PlanTPolicy(ActorCriticPolicy):
         # no dropout while fine-tuning: PPO's ratio compares log-probabilities of the same
         # actions under rollout (eval mode) and training; dropout noise would bias it
         cfg = dataclasses.replace(ModelConfig(**self.plant_config), dropout=0.0)
+        if self.isolate_crash_rows and not cfg.crash_response:
+            raise ValueError("isolate_crash_rows needs a PlanT with crash_response")
         self.actor = PlanT(cfg)
         if self._bc_state is not None:
             # a BC checkpoint has no crash response: its map keeps its start, the identity
@@ -250,6 +255,7 @@ class PlanTPolicy(ActorCriticPolicy):
             sampler=self.sampler,
             log_std_init=self.log_std_init,
             crash_speed_std=self.crash_speed_std,
+            isolate_crash_rows=self.isolate_crash_rows,
             critic_token=self.critic_token,
         )
         return data
@@ -278,7 +284,7 @@ class PlanTPolicy(ActorCriticPolicy):
         return trim_padding({k: obs[k] for k in INPUT_KEYS if k in obs})
 
     def mean_plan(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
-        return plan_vector(self.actor(self._actor_obs(obs)))
+        return plan_vector(self.actor(self._actor_obs(obs), isolate_crash_rows=self.isolate_crash_rows))
 
     def reference_plan(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
         with torch.no_grad():

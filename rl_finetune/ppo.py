@@ -102,6 +102,12 @@ class FinetuneConfig:
     # seed tried, but DS fell below IL + 3 and collisions rose (docs/ppo.md, "A baseline
     # for the post-crash rows").
     crash_baseline: bool = False
+    # The post-crash rows' policy gradient reaches the crash response's two numbers (and the
+    # log-std) only, not the planner's weights (``PlanT.forward``). Why: those rows are few
+    # and their advantages noisy, and where the map learned to stop, DS fell in families
+    # whose collisions are not the issue (docs/ppo.md, "Post-crash rows train the response
+    # only"). Needs the crash response.
+    isolate_crash_rows: bool = False
     eval_every: int = 5  # iterations; 0: never
     eval_routes: int = 22  # the first routes of the eval split (2 per short family)
     eval_workers: int = 2
@@ -133,6 +139,8 @@ class FinetuneConfig:
             )
         if self.split == "probe" or self.eval_split == "probe":
             raise ValueError("probe seeds are for the insight probes only")
+        if (self.isolate_crash_rows or self.crash_baseline) and not self.crash_response:
+            raise ValueError("FinetuneConfig: isolate_crash_rows and crash_baseline need crash_response")
 
     @property
     def resolved_log_std_init(self) -> float:
@@ -150,6 +158,7 @@ class FinetuneConfig:
             crash_response=self.crash_response,
             crash_speed_std=self.crash_speed_std,
             critic_token=self.critic_token,
+            isolate_crash_rows=self.isolate_crash_rows,
         )
 
     def to_dict(self) -> dict[str, Any]:

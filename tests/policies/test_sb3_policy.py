@@ -168,3 +168,37 @@ def test_the_crash_response_starts_at_bc_and_has_its_own_optimizer_group(bc_chec
     std = policy.distribution(policy.mean_plan(both), both).normal.scale
     assert torch.allclose(std[1], torch.tensor([3.0, float(np.exp(-2.0))]))
     assert torch.allclose(std[0], torch.full((2,), float(np.exp(-2.0))))
+
+
+def test_isolated_post_crash_rows_train_the_crash_response_only(bc_checkpoint: Path) -> None:
+    observations = _recorded_observations(3)
+    isolated = _ppo(bc_checkpoint, crash_response=True, isolate_crash_rows=True).policy
+    plain = _ppo(bc_checkpoint, crash_response=True).policy
+    batch = isolated.obs_to_tensor(observations[1])[0]
+    with torch.no_grad():
+        for policy in (isolated, plain):
+            policy.actor.crash_speed_map[1] = -0.5  # so that the map's gradient is not 0
+    crashed = {**batch, "collided": torch.ones(1, 1)}
+    both = {k: torch.cat([batch[k], crashed[k]]) for k in batch}
+    # the same plans, with or without the isolation
+    torch.testing.assert_close(isolated.mean_plan(both), plain.mean_plan(both), rtol=0, atol=0)
+
+    def grads(policy: PlanTPolicy, obs: dict) -> tuple[float, float]:
+        policy.optimizer.zero_grad()
+        policy.mean_plan(obs).pow(2).sum().backward()
+        planner = sum(
+            float(p.grad.abs().sum())
+            for p in policy.actor.parameters()
+            if p is not policy.actor.crash_speed_map and p.grad is not None
+        )
+        assert policy.actor.crash_speed_map is not None and policy.actor.crash_speed_map.grad is not None
+        return planner, float(policy.actor.crash_speed_map.grad.abs().sum())
+
+    planner, response = grads(isolated, crashed)
+    assert planner == 0.0 and response > 0  # a post-crash row moves the response alone
+    planner, response = grads(plain, crashed)
+    assert planner > 0 and response > 0  # without isolation it moves the planner too
+    planner, _ = grads(isolated, batch)
+    assert planner > 0  # the other rows train the planner as before
+    with pytest.raises(ValueError, match="isolate_crash_rows needs a PlanT with crash_response"):
+        _ppo(bc_checkpoint, crash_response=False, isolate_crash_rows=True)

@@ -39,6 +39,12 @@ def test_the_crash_baseline_centres_the_post_crash_rows_only() -> None:
     assert torch.equal(centred_within_crashes(adv, {}), adv)
 
 
+@pytest.mark.parametrize("option", ["isolate_crash_rows", "crash_baseline"])
+def test_post_crash_options_without_the_crash_response_are_refused(option: str) -> None:
+    with pytest.raises(ValueError, match="need crash_response"):
+        FinetuneConfig(crash_response=False, **{option: True})
+
+
 def test_finetune_writes_a_run_logs_its_terms_and_resumes(tiny_plant_run: Path, tmp_path: Path) -> None:
     out = tmp_path / "ppo"
     first = finetune(tiny_plant_run, out, FinetuneConfig(total_decisions=32, **TINY), progress_bar=False)
