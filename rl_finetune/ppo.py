@@ -105,8 +105,8 @@ class FinetuneConfig:
     # The post-crash rows' policy gradient reaches the crash response's two numbers (and the
     # log-std) only, not the planner's weights (``PlanT.forward``). Why: those rows are few
     # and their advantages noisy, and where the map learned to stop, DS fell in families
-    # whose collisions are not the issue (docs/ppo.md, "Post-crash rows train the response
-    # only"). Needs the crash response.
+    # whose collisions are not the issue. Off: in the one run so far it cost DS (docs/ppo.md,
+    # "Post-crash rows train the response only"). Needs the crash response.
     isolate_crash_rows: bool = False
     eval_every: int = 5  # iterations; 0: never
     eval_routes: int = 22  # the first routes of the eval split (2 per short family)
