@@ -83,6 +83,20 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_trace(args: argparse.Namespace) -> int:
+    from plantrl.eval.trace import summary_line, table, trace_route, write_csv
+
+    if args.every < 1:
+        raise SystemExit(f"plantrl trace: --every must be >= 1, got {args.every}")
+    rows = trace_route(args.driver, args.scenario, args.seed)
+    print(table(rows, every=args.every))
+    print(summary_line(rows))
+    if args.csv:
+        write_csv(rows, Path(args.csv))
+        print(f"wrote {args.csv}")
+    return 0
+
+
 def cmd_collect(args: argparse.Namespace) -> int:
     from plantrl.il_pretrain.collect import collect
 
@@ -321,6 +335,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--compare", nargs=2, metavar=("A", "B"), help="paired DS comparison of two result folders"
     )
     p.set_defaults(fn=cmd_evaluate)
+
+    p = sub.add_parser("trace", help="one episode of one driver, decision by decision")
+    p.add_argument("scenario", help="a scenario file or packaged family, e.g. invading_turn")
+    p.add_argument("--driver", required=True, help="expert, lane-follower, bc:RUN or ppo:RUN")
+    p.add_argument("--seed", type=int, default=300_000, help="the route's seed (test seeds start at 300000)")
+    p.add_argument("--every", type=int, default=4, help="print every N-th decision (collisions always)")
+    p.add_argument("--csv", default="", help="also write every decision to this CSV file")
+    p.set_defaults(fn=cmd_trace)
 
     p = sub.add_parser("collect", help="drive the expert over a suite split and record BC samples")
     p.add_argument("--suite", default="short")
