@@ -15,8 +15,9 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from tqdm import tqdm
 
@@ -25,23 +26,34 @@ from plantrl.envs.suites import get_suite
 from plantrl.eval.metrics import RouteResult, paired_bootstrap, route_result, summarise
 from plantrl.parallel import run_jobs
 
-
-def run_route(driver_spec: str, scenario: str, seed: int) -> dict[str, Any]:
-    """One episode of one driver, scored."""
+if TYPE_CHECKING:  # the env is imported where an episode runs, as before
     from plantrl.envs.env import PlanTDrivingEnv
-    from plantrl.envs.scenario import load
+
+
+def episode(driver_spec: str, scenario: str, seed: int) -> Iterator[tuple[PlanTDrivingEnv, dict, dict]]:
+    """One episode of one driver: ``(env, obs, info)`` after each decision, the last one
+    where it ended. ``run_route`` scores it; ``eval.trace`` prints it."""
+    from plantrl.envs.env import PlanTDrivingEnv
     from plantrl.eval.drivers import make_driver
 
     driver = make_driver(driver_spec)
     env = PlanTDrivingEnv({"scenario": scenario})
     obs, _ = env.reset(seed=seed)
     driver.reset(env)
-    steps = []
     while True:
         obs, _, terminated, truncated, info = env.step(driver.act(env, obs))
-        steps.append(info["events"])
+        yield env, obs, info
         if terminated or truncated:
-            break
+            return
+
+
+def run_route(driver_spec: str, scenario: str, seed: int) -> dict[str, Any]:
+    """One episode of one driver, scored."""
+    from plantrl.envs.scenario import load
+
+    decisions = list(episode(driver_spec, scenario, seed))
+    steps = [info["events"] for _, _, info in decisions]
+    env = decisions[-1][0]
     assert env.world is not None and env.world.tracker is not None
     family = load(scenario).family
     return route_result(scenario, family, seed, steps, env.world.tracker.unstopped_crashes()).to_dict()

@@ -19,6 +19,7 @@ import numpy as np
 
 from plantrl import atomic
 from plantrl.envs.actors import ObjectClass
+from plantrl.eval.benchmark import episode
 
 NEAREST = 3  # object tokens per row (the observation sorts them nearest first)
 COLUMNS = ("t", "offset_m", "speed", "target_speed", "collided", "progress_m", "nearest", "collisions")
@@ -35,18 +36,10 @@ def _nearest(obs: dict[str, Any]) -> str:
 
 
 def trace_route(driver_spec: str, scenario: str, seed: int) -> list[dict[str, Any]]:
-    from plantrl.envs.env import PlanTDrivingEnv
-    from plantrl.eval.drivers import make_driver
-
-    driver = make_driver(driver_spec)
-    env = PlanTDrivingEnv({"scenario": scenario})
-    obs, _ = env.reset(seed=seed)
-    driver.reset(env)
-    assert env.world is not None
+    """The episode ``run_route`` scores (``benchmark.episode``), one row per decision."""
     rows = []
-    while True:
-        obs, _, terminated, truncated, info = env.step(driver.act(env, obs))
-        assert env.last_plan is not None
+    for env, obs, info in episode(driver_spec, scenario, seed):
+        assert env.world is not None and env.last_plan is not None
         events = info["events"]
         e = env.world.ego
         rows.append(
@@ -65,8 +58,7 @@ def trace_route(driver_spec: str, scenario: str, seed: int) -> list[dict[str, An
                 ),
             }
         )
-        if terminated or truncated:
-            return rows
+    return rows
 
 
 def table(rows: list[dict[str, Any]], every: int = 1) -> str:

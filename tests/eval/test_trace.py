@@ -34,7 +34,8 @@ def test_the_command_writes_every_decision(tmp_path: Path, capsys: pytest.Captur
     assert main(argv) == 0
     with out.open() as f:
         written = list(csv.DictReader(f))
-    assert len(written) == len(trace_route("lane-follower", *ROUTE))
-    assert "decisions" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert f"{len(written)} decisions, " in printed  # the summary line counts the same episode
+    assert list(written[0]) == list(COLUMNS)
     with pytest.raises(SystemExit, match="--every must be >= 1"):
         main(["trace", ROUTE[0], "--driver", "lane-follower", "--every", "0"])
