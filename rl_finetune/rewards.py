@@ -17,7 +17,11 @@ weight x raw. Terms (raw value):
   until a sample happens to stop the car. The shaping pays for braking at once and takes it
   back for speeding up; it starts with a deposit of ``gamma x speed`` at the crash that a
   stop refunds. Being a potential difference, it leaves the best policy as it was;
-- ``red_light``, ``stop_sign``: infractions counted this decision;
+- ``red_light``, ``stop_sign``, ``failed_to_yield`` (an emergency vehicle kept behind the
+  ego too long), ``scenario_timeout`` (a scenario zone not cleared in time): infractions
+  counted this decision. The last two matter where the ego can avoid a collision by
+  crawling: without them that costs only progress, while the benchmark cuts the route's
+  score by the same factor as a red light's (0.7);
 - ``off_route``: metres driven off the route this decision;
 - ``comfort`` (off by default): change of the plan's target speed since the last decision,
   m/s.
@@ -46,6 +50,8 @@ TERMS = (
     "post_crash_braking",
     "red_light",
     "stop_sign",
+    "failed_to_yield",
+    "scenario_timeout",
     "off_route",
     "comfort",
 )
@@ -62,6 +68,8 @@ DEFAULT_WEIGHTS = {
     "post_crash_braking": 0.1,
     "red_light": -0.5,
     "stop_sign": -0.3,
+    "failed_to_yield": -0.5,  # the benchmark's factor for it is a red light's
+    "scenario_timeout": -0.5,
     "off_route": -0.02,
     "comfort": 0.0,
 }
@@ -106,6 +114,8 @@ def raw_terms(
     raw["post_crash_braking"] = float(braking)
     raw["red_light"] = float(len(events["red_lights"]))
     raw["stop_sign"] = float(len(events["stop_signs"]))
+    raw["failed_to_yield"] = float(len(events["failed_to_yield"]))
+    raw["scenario_timeout"] = float(len(events["scenario_timeouts"]))
     raw["off_route"] = float(events["off_route_m"])
     raw["comfort"] = abs(speed_change)
     return raw

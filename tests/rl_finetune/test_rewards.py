@@ -75,12 +75,18 @@ def test_rule_route_and_comfort_terms_count_their_events() -> None:
     ev = StepEvents(
         red_lights=[{"t": 1, "line": 0}],
         stop_signs=[{"t": 1, "line": 1}, {"t": 2, "line": 2}],
+        failed_to_yield=[{"t": 2, "emergency_id": 7}],
+        scenario_timeouts=[{"t": 2, "zone": "a"}, {"t": 2, "zone": "b"}, {"t": 2, "zone": "c"}],
         off_route_m=4.0,
     )
     raw = raw_terms(ev.to_dict(), 0.0, speed_change=-2.0)
     assert (raw["red_light"], raw["stop_sign"], raw["off_route"], raw["comfort"]) == (1, 2, 4.0, 2.0)
+    assert (raw["failed_to_yield"], raw["scenario_timeout"]) == (1, 3)
     assert set(raw) == set(TERMS)
     off = _run(RewardConfig(), [ev, ev], speeds=[10.0, 8.0])
+    assert off[0]["failed_to_yield"] < 0 and off[0]["scenario_timeout"] == pytest.approx(
+        3 * off[0]["failed_to_yield"]
+    )
     assert off[1]["comfort"] == 0  # comfort is off by default
     on = _run(RewardConfig.with_weights(comfort=-0.5), [ev, ev], speeds=[10.0, 8.0])
     assert on[0]["comfort"] == 0 and on[1]["comfort"] == -1.0  # |8 - 10| x -0.5
