@@ -20,9 +20,9 @@
 value loss as SB3 computes them, plus (1) a critic warm-up, the actor frozen for the first
 ``critic_warmup_iters`` iterations while the fresh value head learns, (2) a regulariser
 ``bc_coef x mean((plan - plan_BC)^2)`` toward the frozen BC plan whose coefficient decays
-linearly to 0 over ``bc_decay_iters`` iterations, (3) separate learning rates for actor
-and critic (the critic's ``critic_lr_scale`` times higher; SB3 would set one for all);
-optionally (4) a baseline of its own for the post-crash rows (``crash_baseline``).
+linearly to 0 over ``bc_decay_iters`` iterations (the whole run by default), (3) separate
+learning rates for actor and critic (the critic's ``critic_lr_scale`` times higher; SB3
+would set one for all); optionally (4) a baseline of its own for the post-crash rows (``crash_baseline``).
 """
 
 from __future__ import annotations
@@ -86,7 +86,10 @@ class FinetuneConfig:
     log_std_init: float | None = None
     critic_warmup_iters: int = 5
     bc_coef: float = 1.0
-    bc_decay_iters: int = 60
+    # None: over the whole run. A seed at three times the budget whose regulariser was gone
+    # after the first third fell apart late; with it over the whole run it did not
+    # (docs/ppo.md, "Three times the budget")
+    bc_decay_iters: int | None = None
     # The actor's learned reaction to ``collided`` (ModelConfig.crash_response): two
     # numbers, an affine map of the target speed after a crash, from the identity. Their own
     # learning rate (linearly to 0 like the others): the actor's 1e-5 would hardly move them.
@@ -141,6 +144,17 @@ class FinetuneConfig:
             raise ValueError("probe seeds are for the insight probes only")
         if (self.isolate_crash_rows or self.crash_baseline) and not self.crash_response:
             raise ValueError("FinetuneConfig: isolate_crash_rows and crash_baseline need crash_response")
+        if self.bc_decay_iters is not None and self.bc_decay_iters < 1:
+            raise ValueError(f"FinetuneConfig.bc_decay_iters must be >= 1 or None, got {self.bc_decay_iters}")
+
+    @property
+    def iterations(self) -> int:
+        """PPO iterations of the run (rollout and update), the last one possibly partial."""
+        return -(-self.total_decisions // (self.n_steps * self.n_envs))
+
+    @property
+    def resolved_bc_decay_iters(self) -> int:
+        return self.bc_decay_iters if self.bc_decay_iters is not None else self.iterations
 
     @property
     def resolved_log_std_init(self) -> float:
@@ -431,7 +445,7 @@ def finetune(init: Path, out: Path, cfg: FinetuneConfig, progress_bar: bool = Tr
                 policy_kwargs=cfg.policy_kwargs(ckpt),
                 critic_warmup_iters=cfg.critic_warmup_iters,
                 bc_coef=cfg.bc_coef,
-                bc_decay_iters=cfg.bc_decay_iters,
+                bc_decay_iters=cfg.resolved_bc_decay_iters,
                 critic_lr_scale=cfg.critic_lr_scale,
                 crash_lr_scale=cfg.crash_lr / cfg.lr,
                 crash_baseline=cfg.crash_baseline,

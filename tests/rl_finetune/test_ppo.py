@@ -45,6 +45,19 @@ def test_post_crash_options_without_the_crash_response_are_refused(option: str) 
         FinetuneConfig(crash_response=False, **{option: True})
 
 
+def test_the_bc_regulariser_decays_over_the_whole_run_unless_told() -> None:
+    def decay(decisions: int, **kw: int) -> int:
+        return FinetuneConfig(total_decisions=decisions, **kw).resolved_bc_decay_iters
+
+    per_iteration = 128 * 4  # n_steps x n_envs
+    assert decay(60 * per_iteration) == 60
+    assert decay(180 * per_iteration) == 180
+    assert decay(12 * per_iteration + 1) == 13  # a partial last iteration counts
+    assert decay(180 * per_iteration, bc_decay_iters=60) == 60
+    with pytest.raises(ValueError, match="bc_decay_iters must be >= 1"):
+        FinetuneConfig(bc_decay_iters=0)
+
+
 def test_finetune_writes_a_run_logs_its_terms_and_resumes(tiny_plant_run: Path, tmp_path: Path) -> None:
     out = tmp_path / "ppo"
     first = finetune(tiny_plant_run, out, FinetuneConfig(total_decisions=32, **TINY), progress_bar=False)
