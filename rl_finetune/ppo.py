@@ -58,7 +58,10 @@ class FinetuneConfig:
     suite: str = "short"
     split: str = "train"
     eval_split: str = "val"
-    total_decisions: int = 30_720  # PPO env steps, one per 0.25 s decision: 60 iterations
+    # PPO env steps, one per 0.25 s decision: 180 iterations, 23 to 28 min on 2 cores. A third
+    # of it (the default until fabcc8c) left post-crash driving above the bar in two seeds
+    # of three (docs/ppo.md, "The defaults")
+    total_decisions: int = 92_160
     n_envs: int = 4
     vec_env: str = "subproc"  # "subproc" or "dummy"
     n_steps: int = 128  # per env and iteration
@@ -101,17 +104,17 @@ class FinetuneConfig:
     # crash (the speed_lateral sampler; fixed, not learned). 0: the log-std's, as elsewhere
     crash_speed_std: float = 3.0
     # Subtract, within each minibatch, the mean advantage of its post-crash rows from theirs
-    # (``centred_within_crashes``). Off by default: with it the map learned to stop in every
-    # seed tried, but DS fell below IL + 3 and collisions rose (docs/ppo.md, "A baseline
-    # for the post-crash rows").
-    crash_baseline: bool = False
+    # (``centred_within_crashes``). With it the map learned to stop in every seed tried; at
+    # a third of the budget DS fell below IL + 3 (docs/ppo.md, "A baseline for the
+    # post-crash rows"), at the full budget it did not ("The defaults").
+    crash_baseline: bool = True
     # The post-crash rows' policy gradient reaches the crash response's two numbers (and the
     # log-std) only, not the planner's weights (``PlanT.forward``). Why: those rows are few
     # and their advantages noisy, and where the map learned to stop, DS fell in families
     # whose collisions are not the issue. Off: in the one run so far it cost DS (docs/ppo.md,
     # "Post-crash rows train the response only"). Needs the crash response.
     isolate_crash_rows: bool = False
-    eval_every: int = 5  # iterations; 0: never
+    eval_every: int = 15  # iterations; 0: never. 12 evaluations over the default run
     eval_routes: int = 22  # the first routes of the eval split (2 per short family)
     eval_workers: int = 2
     torch_threads: int = 2
@@ -143,7 +146,10 @@ class FinetuneConfig:
         if self.split == "probe" or self.eval_split == "probe":
             raise ValueError("probe seeds are for the insight probes only")
         if (self.isolate_crash_rows or self.crash_baseline) and not self.crash_response:
-            raise ValueError("FinetuneConfig: isolate_crash_rows and crash_baseline need crash_response")
+            raise ValueError(
+                "FinetuneConfig: isolate_crash_rows and crash_baseline (on by default) need "
+                "crash_response; with crash_response=false set crash_baseline=false too"
+            )
         if self.bc_decay_iters is not None and self.bc_decay_iters < 1:
             raise ValueError(f"FinetuneConfig.bc_decay_iters must be >= 1 or None, got {self.bc_decay_iters}")
 

@@ -41,8 +41,12 @@ def test_the_crash_baseline_centres_the_post_crash_rows_only() -> None:
 
 @pytest.mark.parametrize("option", ["isolate_crash_rows", "crash_baseline"])
 def test_post_crash_options_without_the_crash_response_are_refused(option: str) -> None:
+    others_off = {"isolate_crash_rows": False, "crash_baseline": False, option: True}
     with pytest.raises(ValueError, match="need crash_response"):
-        FinetuneConfig(crash_response=False, **{option: True})
+        FinetuneConfig(crash_response=False, **others_off)
+    with pytest.raises(ValueError, match="set crash_baseline=false too"):
+        FinetuneConfig(crash_response=False)  # the baseline is on by default
+    assert not FinetuneConfig(crash_response=False, crash_baseline=False).crash_response
 
 
 def test_the_bc_regulariser_decays_over_the_whole_run_unless_told() -> None:
