@@ -31,7 +31,7 @@ class PipelinePreset:
 
 
 PIPELINE_PRESETS = {
-    # 9 min 59 s on 2 cores for scripts/main.sh from a fresh clone, setup included (README)
+    # about 10 min on 2 cores for scripts/main.sh from a fresh clone, setup included (README)
     "quick": PipelinePreset(
         collect_routes=220,
         bc_preset="quick",
