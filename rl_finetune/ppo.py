@@ -22,7 +22,8 @@ value loss as SB3 computes them, plus (1) a critic warm-up, the actor frozen for
 ``bc_coef x mean((plan - plan_BC)^2)`` toward the frozen BC plan whose coefficient decays
 linearly to 0 over ``bc_decay_iters`` iterations (the whole run by default), (3) separate
 learning rates for actor and critic (the critic's ``critic_lr_scale`` times higher; SB3
-would set one for all); optionally (4) a baseline of its own for the post-crash rows (``crash_baseline``).
+would set one for all); (4) a baseline of its own for the post-crash rows
+(``crash_baseline``, on by default).
 """
 
 from __future__ import annotations
@@ -58,9 +59,9 @@ class FinetuneConfig:
     suite: str = "short"
     split: str = "train"
     eval_split: str = "val"
-    # PPO env steps, one per 0.25 s decision: 180 iterations, 23 to 28 min on 2 cores. A third
-    # of it (the default until fabcc8c) left post-crash driving above the bar in two seeds
-    # of three (docs/ppo.md, "The defaults")
+    # PPO env steps, one per 0.25 s decision: 180 iterations, 22 to 28 min on 2 cores. The
+    # defaults before bb2c962 (a third of it, no crash baseline) left post-crash driving
+    # above the issue's bar in each of three seeds (docs/ppo.md, "The defaults")
     total_decisions: int = 92_160
     n_envs: int = 4
     vec_env: str = "subproc"  # "subproc" or "dummy"
