@@ -102,7 +102,13 @@ def cmd_collect(args: argparse.Namespace) -> int:
 
     learner = Path(args.learner) if args.learner else None
     result = collect(
-        args.suite, args.split, Path(args.out), workers=args.workers, limit=args.limit, learner=learner
+        args.suite,
+        args.split,
+        Path(args.out),
+        workers=args.workers,
+        limit=args.limit,
+        learner=learner,
+        map_raster=args.map_raster,
     )
     print(json.dumps({k: round(v, 2) if isinstance(v, float) else v for k, v in result.items()}))
     print(f"wrote {args.out}/index.json and {args.out}/shards/")
@@ -354,6 +360,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--learner",
         default="",
         help="a BC run or PlanT checkpoint that drives while the expert labels its states (DAgger)",
+    )
+    p.add_argument(
+        "--map-raster",
+        action="store_true",
+        help="also record each sample's map raster, for models with the map token (slower, larger)",
     )
     p.set_defaults(fn=cmd_collect)
 

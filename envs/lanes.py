@@ -151,7 +151,8 @@ class LaneTable:
         """Lane coordinates ``(s, r)`` of ``points`` (P, 2).
 
         With ``lanes`` None: against every lane, arrays of shape (P, L).
-        With ``lanes`` (P,): each point against its own lane, arrays of shape (P,).
+        With ``lanes`` (P,): each point against its own lane, arrays of shape (P,). Shapes
+        broadcast: ``points`` (P, 1, 2) and ``lanes`` (1, K) give (P, K).
         """
         if lanes is None:
             p = points[:, None, :]

@@ -32,6 +32,7 @@ from highway_env.road.lane import LineType
 
 from plantrl.envs.actors import Behaviour, ObjectClass
 from plantrl.envs.geometry import to_ego, wrap_angle
+from plantrl.envs.lanes import STRAIGHT
 from plantrl.envs.route import speed_limit_index
 from plantrl.envs.world import World
 
@@ -167,11 +168,19 @@ def observe(world: World, cfg: ObservationConfig, last_collision_t: float | None
     return obs, dropped
 
 
-def map_raster(world: World) -> np.ndarray:
-    """The SD-map raster around the ego (see the module docstring for its layout)."""
+MAP_LINE_WIDTH = 0.25  # m either side of a lane edge drawn as a line
+
+
+def map_raster(world: World, lanes: np.ndarray | None = None) -> np.ndarray:
+    """The SD-map raster around the ego (see the module docstring for its layout).
+
+    ``lanes`` None: the lanes that can reach the raster (``raster_lanes``); the raster is the
+    same as with every lane, only cheaper (junction scenes hold 20 lanes, a few near the ego).
+    """
     assert world.ego is not None
     a, table = world.actors, world.lanes
     e = world.ego
+    lanes = raster_lanes(world) if lanes is None else np.asarray(lanes, dtype=np.int64)
     half = MAP_SIZE * MAP_RESOLUTION / 2
     centres = (np.arange(MAP_SIZE) + 0.5) * MAP_RESOLUTION - half
     fwd = -centres  # row 0 is ahead
@@ -181,17 +190,33 @@ def map_raster(world: World) -> np.ndarray:
     px = a.position[e, 0] + gx * c - gy * s
     py = a.position[e, 1] + gx * s + gy * c
     pts = np.stack([px.ravel(), py.ravel()], -1)
-    ls, lr = table.local(pts)
-    along = (ls >= 0) & (ls <= table.length)
-    half_w = table.width / 2
-    road = np.any(along & (np.abs(lr) <= half_w), axis=1)
-    line_w = 0.25
     raster = np.zeros(pts.shape[0], np.uint8)
+    if lanes.size == 0:
+        return raster.reshape(MAP_SIZE, MAP_SIZE)
+    ls, lr = table.local(pts[:, None, :], lanes[None, :])  # (P, K): broadcast, points x lanes
+    along = (ls >= 0) & (ls <= table.length[lanes])
+    half_w = table.width[lanes] / 2
+    road = np.any(along & (np.abs(lr) <= half_w), axis=1)
     raster[road] = 1
-    for side, lines in ((1.0, table.left_line), (-1.0, table.right_line)):
-        on_edge = along & (np.abs(lr - side * half_w) <= line_w)
+    for side, lines in ((1.0, table.left_line[lanes]), (-1.0, table.right_line[lanes])):
+        on_edge = along & (np.abs(lr - side * half_w) <= MAP_LINE_WIDTH)
         solid = on_edge & ((lines == LineType.CONTINUOUS) | (lines == LineType.CONTINUOUS_LINE))
         broken = on_edge & (lines == LineType.STRIPED) & ((ls % 6.0) < 3.0)
         raster[np.any(broken, axis=1)] = 3
         raster[np.any(solid, axis=1)] = 2
     return raster.reshape(MAP_SIZE, MAP_SIZE)
+
+
+def raster_lanes(world: World) -> np.ndarray:
+    """Indices of the lanes whose surface (with its edge lines) may lie within the raster: a
+    lower bound of the distance from the ego to the lane is at most the raster's half
+    diagonal. Exact for straight lanes (a rectangle in lane coordinates); for arcs the radial
+    distance alone, which can only keep too many."""
+    assert world.ego is not None
+    table = world.lanes
+    ego = world.actors.position[world.ego][None, :]
+    s0, r0 = (v[0] for v in table.local(ego))
+    past_ends = np.where(table.kind == STRAIGHT, np.maximum(np.maximum(-s0, s0 - table.length), 0.0), 0.0)
+    beside = np.maximum(np.abs(r0) - table.width / 2 - MAP_LINE_WIDTH, 0.0)
+    reach = MAP_SIZE * MAP_RESOLUTION / 2 * np.sqrt(2.0)
+    return np.flatnonzero(np.hypot(past_ends, beside) <= reach + 1e-6)

@@ -58,14 +58,21 @@ class PlanTDriver:
     def reset(self, env: PlanTDrivingEnv) -> None:
         return None
 
-    def _run(self, obs: dict[str, Any], need_attention: bool = False) -> dict[str, Any]:
+    def _run(self, env: PlanTDrivingEnv, obs: dict[str, Any], need_attention: bool = False) -> dict[str, Any]:
         torch = self._torch
+        if self.model.cfg.map_token and "map" not in obs:
+            # the env renders no raster by default (it costs 10 to 40 ms a decision), so a
+            # map-token model has it rendered here, from the same world and function
+            from plantrl.envs.observation import map_raster
+
+            assert env.world is not None
+            obs = {**obs, "map": map_raster(env.world)}
         batch = {k: torch.as_tensor(np.asarray(obs[k]))[None] for k in self._input_keys if k in obs}
         with torch.no_grad():
             return self.model(batch, need_attention=need_attention)
 
     def act(self, env: PlanTDrivingEnv, obs: dict[str, Any]) -> np.ndarray:
-        out = self._run(obs)
+        out = self._run(env, obs)
         return Plan(out["path"][0].double().numpy(), out["waypoints"][0].double().numpy()).to_action()
 
     def plan_with_attention(self, env: PlanTDrivingEnv, obs: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
@@ -73,7 +80,7 @@ class PlanTDriver:
         attend to its token (scaled so the most attended object is 1; 0 for non-tokens)."""
         from plantrl.envs.observation import token_rows
 
-        out = self._run(obs, need_attention=True)
+        out = self._run(env, obs, need_attention=True)
         action = Plan(out["path"][0].double().numpy(), out["waypoints"][0].double().numpy()).to_action()
         assert env.world is not None
         rows, _ = token_rows(env.world, env.cfg.observation)

@@ -6,7 +6,9 @@
 - AdamW (lr 1e-4, betas 0.9 / 0.95, weight decay 0.1), batch 128, gradient clip 1.0, the
   learning rate x0.1 over the last 1/30 of the steps;
 - recovery augmentation in the loader: with probability 0.5 the ego frame is shifted
-  laterally (uniform +-1 m) and rotated (uniform +-5 deg); tokens and labels move with it;
+  laterally (uniform +-1 m) and rotated (uniform +-5 deg); tokens and labels move with it,
+  and so does the map raster of a map-token model (resampled, nearest pixel; what the shift
+  brings in from beyond the raster's edge is background);
 - validation on a held-out 10 % of the routes (whole (scenario, seed) episodes).
 
 The paper's 30 epochs over 500k samples do not fit 2 cores, so the number of steps follows
@@ -37,11 +39,13 @@ from torch import nn
 from tqdm import tqdm
 
 from plantrl import atomic
+from plantrl.envs.observation import MAP_RESOLUTION
 from plantrl.il_pretrain.collect import load_shards
 from plantrl.policies import checkpoint
 from plantrl.policies.plant import FORECAST_BINS, SPEED_BINS, PlanT, preset, trim_padding
 
 INPUTS = ("objects", "object_class", "route", "speed_limit")
+MAP = "map"  # an optional input: datasets collected with --map-raster
 LABELS = ("waypoints", "path", "target_speed", "forecast", "forecast_mask")
 
 
@@ -83,6 +87,8 @@ def to_tensors(data: dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
     for k in (*INPUTS, *LABELS):
         v = torch.from_numpy(np.ascontiguousarray(data[k]))
         out[k] = v.long() if k in ("object_class", "speed_limit") else v.float()
+    if MAP in data:  # kept as uint8: 16 kB a sample, a gigabyte for 60k samples
+        out[MAP] = torch.from_numpy(np.ascontiguousarray(data[MAP]))
     return out
 
 
@@ -115,7 +121,27 @@ def augment(
     forecast[..., :2] = move(forecast[..., :2])
     forecast[..., 2] = _wrap(forecast[..., 2] - phi.view(b, 1))
     out["forecast"] = forecast
+    if MAP in batch:
+        out[MAP] = warp_map(batch[MAP], dy, phi)
     return out
+
+
+def warp_map(raster: torch.Tensor, dy: torch.Tensor, phi: torch.Tensor) -> torch.Tensor:
+    """Map rasters (B, H, W) re-cut in the frame moved by ``dy`` (m, to the left) and
+    rotated by ``phi`` (rad), as ``augment`` moves the tokens: each new pixel takes the class
+    of the old pixel nearest to where it lies; beyond the old raster it is background (0)."""
+    b, h, w = raster.shape
+    half = h * MAP_RESOLUTION / 2
+    centres = half - (torch.arange(h, dtype=torch.float32) + 0.5) * MAP_RESOLUTION  # row/col -> m
+    x_new, y_new = torch.meshgrid(centres, centres, indexing="ij")  # forward, left
+    c, s = torch.cos(phi).view(b, 1, 1), torch.sin(phi).view(b, 1, 1)
+    x_old = c * x_new - s * y_new  # p_old = R(phi) p_new + (0, dy)
+    y_old = s * x_new + c * y_new + dy.view(b, 1, 1)
+    grid = torch.stack([-y_old / half, -x_old / half], dim=-1)  # grid_sample's (column, row) in [-1, 1]
+    out = nn.functional.grid_sample(
+        raster.unsqueeze(1).float(), grid, mode="nearest", padding_mode="zeros", align_corners=False
+    )
+    return out.squeeze(1).round().to(raster.dtype)
 
 
 def _wrap(a: torch.Tensor) -> torch.Tensor:
@@ -209,6 +235,13 @@ def train_bc(
         init_model, _ = checkpoint.load(Path(init), expect=model_cfg)
         init_state = init_model.state_dict()
     raw = load_shards(data_dirs)
+    if model_cfg.map_token and MAP not in raw:
+        raise ValueError(
+            f"{data_key}: the model has the map token, but the dataset holds no map rasters; "
+            "collect it with plantrl collect --map-raster"
+        )
+    if not model_cfg.map_token:
+        raw.pop(MAP, None)  # a map-less model: 16 kB a sample not worth holding
     data = to_tensors(raw)
     train_idx, val_idx = split_by_route(
         raw["scenario_id"] * 10_000_000 + raw["seed"], cfg.val_fraction, cfg.seed

@@ -4,7 +4,10 @@ PlanT's inputs and the labels behaviour cloning needs.
 Per sample (arrays in one ``.npz`` shard per route, ``N`` = max objects):
 
 - inputs: ``objects`` (N, 6), ``object_class`` (N,), ``route`` (20, 2), ``speed_limit`` (1,)
-  exactly as the env observes them (never a map raster: rasters are re-cut from the scene);
+  exactly as the env observes them;
+- ``map`` (128, 128) uint8, only with ``map_raster`` (``collect --map-raster``): the SD-map
+  raster of ``observation.map_raster``, for models with the map token. About 16 kB a sample
+  before compression, and 10 to 40 ms of rendering a decision, so it is off by default;
 - ``waypoints`` (8, 2): the ego's actual future positions 0.25 .. 2.0 s later, in the ego
   frame of the sample (so the last 8 decisions of a route give no sample);
 - ``path`` (20, 2): the expert's path (its possibly shifted route, 0 .. 19 m), ego frame;
@@ -65,12 +68,16 @@ def config_hash(config: dict[str, Any]) -> str:
     return hashlib.sha256(json.dumps(config, sort_keys=True, default=str).encode()).hexdigest()[:12]
 
 
-def collect_route(scenario: str, seed: int, learner: str | None = None) -> dict[str, Any]:
+def collect_route(
+    scenario: str, seed: int, learner: str | None = None, map_raster: bool = False
+) -> dict[str, Any]:
     """Drive one route and record it; returns its arrays (empty if filtered) and a summary.
 
     Without ``learner`` the expert drives. With ``learner`` (a PlanT checkpoint) the learner
-    drives and the expert labels the states it reaches (DAgger)."""
+    drives and the expert labels the states it reaches (DAgger). ``map_raster`` also records
+    each sample's map raster."""
     from plantrl.envs.env import PlanTDrivingEnv
+    from plantrl.envs.observation import map_raster as render_map
     from plantrl.envs.observation import token_rows
     from plantrl.envs.scenario import load
     from plantrl.eval.drivers import PlanTDriver
@@ -83,8 +90,9 @@ def collect_route(scenario: str, seed: int, learner: str | None = None) -> dict[
     driver = PlanTDriver(f"bc:{learner}", Path(learner)) if learner is not None else None
     world = env.world
     assert world is not None and world.ego is not None
+    input_keys = (*INPUT_KEYS, "map") if map_raster else INPUT_KEYS
     rec: dict[str, list] = {
-        k: [] for k in (*INPUT_KEYS, "path", "target_speed", "planned_waypoints", "standing_hit")
+        k: [] for k in (*input_keys, "path", "target_speed", "planned_waypoints", "standing_hit")
     }
     launched = False
     launch_end = 0
@@ -107,6 +115,8 @@ def collect_route(scenario: str, seed: int, learner: str | None = None) -> dict[
             launch_end = len(steps) + (0 if launched else 1)
         for k in INPUT_KEYS:
             rec[k].append(obs[k])
+        if map_raster:  # rendered here, not by the env: the raster then costs only data runs
+            rec["map"].append(render_map(world))
         rec["path"].append(plan.path.astype(np.float32))
         rec["target_speed"].append(np.float32(plan.target_speed))
         rec["planned_waypoints"].append(plan.waypoints.astype(np.float32))
@@ -145,7 +155,7 @@ def collect_route(scenario: str, seed: int, learner: str | None = None) -> dict[
                     m[slot] = 1.0
             fc.append(f)
             mask.append(m)
-        for k in INPUT_KEYS:
+        for k in input_keys:
             arrays[k] = np.stack([rec[k][i] for i in keep])
         arrays["path"] = np.stack([rec["path"][i] for i in keep])
         arrays["target_speed"] = np.array([rec["target_speed"][i] for i in keep], np.float32)
@@ -163,11 +173,12 @@ def collect_route(scenario: str, seed: int, learner: str | None = None) -> dict[
         "samples": int(len(arrays.get("step", []))),
         "config_hash": config_hash(dataclasses.asdict(env.cfg)),
         "learner": learner,
+        "map_raster": map_raster,
     }
     return {"arrays": arrays, "summary": summary}
 
 
-def _worker(job: tuple[str, int, str | None]) -> dict[str, Any]:
+def _worker(job: tuple[str, int, str | None, bool]) -> dict[str, Any]:
     return collect_route(*job)
 
 
@@ -201,9 +212,11 @@ def collect(
     workers: int = 2,
     limit: int | None = None,
     learner: Path | None = None,
+    map_raster: bool = False,
 ) -> dict[str, Any]:
     """Record a suite split into ``out_dir``; with ``learner`` (a PlanT checkpoint or BC run
-    folder) the learner drives and the expert labels (one DAgger round)."""
+    folder) the learner drives and the expert labels (one DAgger round). ``map_raster``
+    records the map raster too; one dataset folder holds routes of one setting."""
     learner_key = None
     if learner is not None:
         from plantrl.policies import checkpoint  # torch: only when a model drives
@@ -222,7 +235,13 @@ def collect(
     done = {r.get("learner") for r in index["routes"].values()}
     if done and done != {learner_key}:
         raise ValueError(f"{out_dir}: holds routes driven by {sorted(map(str, done))}; use a new --out")
-    todo = [(s, seed, learner_key) for s, seed in pairs if shard_name(s, seed) not in index["routes"]]
+    rasters = {bool(r.get("map_raster", False)) for r in index["routes"].values()}
+    if rasters and rasters != {map_raster}:
+        have = "with" if rasters == {True} else "without"
+        raise ValueError(f"{out_dir}: holds routes recorded {have} map rasters; use a new --out")
+    todo = [
+        (s, seed, learner_key, map_raster) for s, seed in pairs if shard_name(s, seed) not in index["routes"]
+    ]
     start = time.perf_counter()
     new_samples = 0
     with tqdm(total=len(pairs), initial=len(pairs) - len(todo), desc="collect", unit="route") as bar:
@@ -272,11 +291,19 @@ def load_shards(out_dir: Path | list[Path]) -> dict[str, np.ndarray]:
         indices.append(read_index(d))
     scenarios = sorted({r["scenario"] for index in indices for r in index["routes"].values()})
     parts: dict[str, list[np.ndarray]] = {}
+    first: tuple[Path, set[str]] | None = None
     for d, index in zip(dirs, indices, strict=True):
         for name, r in sorted(index["routes"].items()):
             if not r["samples"]:
                 continue
             shard = read_shard(d / "shards" / name)
+            if first is None:
+                first = (d / "shards" / name, set(shard))
+            elif set(shard) != first[1]:  # e.g. one set recorded with map rasters, one without
+                raise ValueError(
+                    f"{d / 'shards' / name}: holds the arrays {sorted(shard)}, but {first[0]} holds "
+                    f"{sorted(first[1])}; datasets recorded with and without --map-raster do not mix"
+                )
             n = int(shard["step"].shape[0])
             for key, value in shard.items():
                 parts.setdefault(key, []).append(value)

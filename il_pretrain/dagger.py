@@ -34,6 +34,7 @@ from typing import Any
 from plantrl import atomic
 from plantrl.il_pretrain.bc import BCConfig, train_bc
 from plantrl.il_pretrain.collect import collect
+from plantrl.policies.plant import preset
 
 
 @dataclass(frozen=True)
@@ -89,7 +90,13 @@ def train_dagger(
             print(f"[dagger] round {k}: {learner} drives, the expert labels -> {data_dir}", flush=True)
             t0 = time.perf_counter()
             stage["collect"] = collect(
-                cfg.suite, cfg.split, data_dir, workers=cfg.workers, limit=cfg.routes, learner=learner
+                cfg.suite,
+                cfg.split,
+                data_dir,
+                workers=cfg.workers,
+                limit=cfg.routes,
+                learner=learner,
+                map_raster=preset(bc.preset, **(model_overrides or {})).map_token,  # as the expert data
             )
             stage["collect_s"] = spent.get((k, "collect_s"), 0.0) + time.perf_counter() - t0
             datasets.append(data_dir)

@@ -418,6 +418,11 @@ def finetune(init: Path, out: Path, cfg: FinetuneConfig, progress_bar: bool = Tr
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     ckpt = checkpoint.resolve(init)
+    if checkpoint.load(ckpt)[0].cfg.map_token:
+        raise ValueError(
+            f"{ckpt}: a model with the map token; fine-tuning renders no map rasters yet, "
+            "so it takes models without it only"
+        )
     config_path, zip_path = out / "config.json", out / "ppo.zip"
     resolved = json.loads(json.dumps({"init": str(ckpt), "finetune": cfg.to_dict()}))
     if config_path.exists():
