@@ -122,10 +122,13 @@ def cmd_dataset(args: argparse.Namespace) -> int:
     return 0
 
 
-def _model_overrides(args: argparse.Namespace) -> dict[str, str]:
+def _model_overrides(args: argparse.Namespace) -> dict[str, object]:
     """The model flags given on the command line; the rest come from the preset."""
-    names = ("representation", "generator", "path_base", "object_range")
-    return {k: getattr(args, k) for k in names if getattr(args, k, "")}
+    names = ("representation", "generator", "path_base", "object_range", "map_width")
+    out: dict[str, object] = {k: getattr(args, k) for k in names if getattr(args, k, "")}
+    if getattr(args, "map_token", False):
+        out["map_token"] = True
+    return out
 
 
 def _int_list(flag: str, text: str) -> tuple[int, ...]:
@@ -150,6 +153,17 @@ def _add_model_flags(p: argparse.ArgumentParser) -> None:
         default="",
         choices=("", "ellipse", "circle30"),
         help="objects the model sees: PlanT 2.0's ellipse or the original 30 m circle (default: ellipse)",
+    )
+    p.add_argument(
+        "--map-token",
+        action="store_true",
+        help="add the map token (a ResNet-18-style raster encoder); the data needs collect --map-raster",
+    )
+    p.add_argument(
+        "--map-width",
+        type=int,
+        default=0,
+        help="the map encoder's first-stage channels (default: the preset's)",
     )
 
 

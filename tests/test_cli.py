@@ -119,3 +119,14 @@ def test_finetune_probe_and_report_refuse_bad_input_clearly(
     assert main(["report", str(tmp_path / "missing"), "--out", str(tmp_path / "r.md")]) == 2
     assert "no evaluation there" in capsys.readouterr().err
     assert main(["evaluate", "--driver", "ppo-typo:x", "--out", str(tmp_path / "e")]) == 2
+
+
+def test_collect_map_raster_and_train_bc_map_token_make_a_map_model(tmp_path: Path) -> None:
+    from plantrl.policies import checkpoint
+
+    data, run = tmp_path / "data", tmp_path / "run"
+    assert main(["collect", "--out", str(data), "--limit", "2", "--workers", "1", "--map-raster"]) == 0
+    args = ["train-bc", "--data", str(data), "--preset", "tiny", "--out", str(run), "--steps", "1"]
+    assert main([*args, "--map-token", "--map-width", "8"]) == 0
+    model, _ = checkpoint.load(run / "model.pt")
+    assert model.cfg.map_token and model.cfg.map_width == 8
