@@ -101,6 +101,15 @@ def augment(
     on = torch.rand(b, generator=gen) < prob
     dy = (torch.rand(b, generator=gen) * 2 - 1) * shift_m * on
     phi = (torch.rand(b, generator=gen) * 2 - 1) * math.radians(yaw_deg) * on
+    return move_frame(batch, dy, phi)
+
+
+def move_frame(
+    batch: dict[str, torch.Tensor], dy: torch.Tensor, phi: torch.Tensor
+) -> dict[str, torch.Tensor]:
+    """Every input and label of a batch re-expressed in the ego frame moved ``dy`` (B,) m
+    to the left and turned ``phi`` (B,) rad to the left."""
+    b = batch["objects"].shape[0]
     c, s = torch.cos(phi), torch.sin(phi)
 
     def move(pts: torch.Tensor) -> torch.Tensor:  # (B, ..., 2): p' = R(-phi) (p - (0, dy))
