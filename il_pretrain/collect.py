@@ -336,6 +336,7 @@ def dataset_info(out_dir: Path) -> str:
         f"distance to the last waypoint m: mean {wp_end.mean():.2f}, max {wp_end.max():.2f}",
         f"path lateral offset at 19 m: mean |y| {np.abs(data['path'][:, -1, 1]).mean():.2f} m",
         f"objects per sample: mean {(data['object_class'] > 0).sum(axis=1).mean():.1f}",
+        "map rasters: " + ("yes (128 x 128)" if "map" in data else "no (collect --map-raster records them)"),
         "scenario mix (samples):",
     ]
     lines += [f"  {fam:32s} {count:7d}" for fam, count in sorted(mix.items())]

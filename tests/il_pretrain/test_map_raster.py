@@ -13,7 +13,7 @@ import torch
 from plantrl.envs.env import PlanTDrivingEnv
 from plantrl.envs.observation import map_raster, raster_lanes
 from plantrl.il_pretrain.bc import BCConfig, train_bc, warp_map
-from plantrl.il_pretrain.collect import collect, load_shards, read_index
+from plantrl.il_pretrain.collect import collect, dataset_info, load_shards, read_index
 from plantrl.policies import checkpoint
 
 MAP_MODEL = {"map_token": True, "map_width": 8}
@@ -94,6 +94,7 @@ def test_collect_records_rasters_and_keeps_one_setting_per_folder(map_dataset: P
     plain = tmp_path / "plain"
     collect("short", "train", plain, workers=1, limit=1)
     assert "map" not in load_shards(plain)
+    assert "map rasters: yes" in dataset_info(map_dataset) and "map rasters: no" in dataset_info(plain)
     with pytest.raises(ValueError, match="--map-raster"):
         load_shards([map_dataset, plain])
 
