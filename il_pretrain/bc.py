@@ -139,7 +139,7 @@ def warp_map(raster: torch.Tensor, dy: torch.Tensor, phi: torch.Tensor) -> torch
     """Map rasters (B, H, W) re-cut in the frame moved by ``dy`` (m, to the left) and
     rotated by ``phi`` (rad), as ``augment`` moves the tokens: each new pixel takes the class
     of the old pixel nearest to where it lies; beyond the old raster it is background (0)."""
-    b, h, w = raster.shape
+    b, h, _ = raster.shape  # square
     half = h * MAP_RESOLUTION / 2
     centres = half - (torch.arange(h, dtype=torch.float32) + 0.5) * MAP_RESOLUTION  # row/col -> m
     x_new, y_new = torch.meshgrid(centres, centres, indexing="ij")  # forward, left
