@@ -11,6 +11,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from plantrl.envs.env import PlanTDrivingEnv
+from plantrl.envs.observation import map_raster
 from plantrl.envs.plan import Plan
 from plantrl.il_pretrain.expert import LANE_FOLLOWER, Expert, ExpertConfig
 
@@ -61,10 +62,8 @@ class PlanTDriver:
     def _run(self, env: PlanTDrivingEnv, obs: dict[str, Any], need_attention: bool = False) -> dict[str, Any]:
         torch = self._torch
         if self.model.cfg.map_token and "map" not in obs:
-            # the env renders no raster by default (it costs 10 to 40 ms a decision), so a
+            # the env renders no raster by default (it costs 4 to 60 ms a decision), so a
             # map-token model has it rendered here, from the same world and function
-            from plantrl.envs.observation import map_raster
-
             assert env.world is not None
             obs = {**obs, "map": map_raster(env.world)}
         batch = {k: torch.as_tensor(np.asarray(obs[k]))[None] for k in self._input_keys if k in obs}

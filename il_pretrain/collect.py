@@ -7,7 +7,7 @@ Per sample (arrays in one ``.npz`` shard per route, ``N`` = max objects):
   exactly as the env observes them;
 - ``map`` (128, 128) uint8, only with ``map_raster`` (``collect --map-raster``): the SD-map
   raster of ``observation.map_raster``, for models with the map token. About 16 kB a sample
-  before compression, and 10 to 40 ms of rendering a decision, so it is off by default;
+  before compression, and 4 to 60 ms of rendering a decision, so it is off by default;
 - ``waypoints`` (8, 2): the ego's actual future positions 0.25 .. 2.0 s later, in the ego
   frame of the sample (so the last 8 decisions of a route give no sample);
 - ``path`` (20, 2): the expert's path (its possibly shifted route, 0 .. 19 m), ego frame;

@@ -81,6 +81,8 @@ def train_dagger(
     earlier = json.loads(log_path.read_text())["stages"] if log_path.exists() else []
     spent = {(s["round"], key): s[key] for s in earlier for key in ("collect_s", "train_s") if key in s}
     datasets = [Path(expert_data)]
+    # a map-token model reads rasters, so its rounds record them as its expert data does
+    map_raster = preset(bc.preset, **(model_overrides or {})).map_token
     for k, budget in enumerate(cfg.stage_budgets()):
         stage: dict[str, Any] = {"round": k, "budget_min": budget}
         init = None
@@ -96,7 +98,7 @@ def train_dagger(
                 workers=cfg.workers,
                 limit=cfg.routes,
                 learner=learner,
-                map_raster=preset(bc.preset, **(model_overrides or {})).map_token,  # as the expert data
+                map_raster=map_raster,
             )
             stage["collect_s"] = spent.get((k, "collect_s"), 0.0) + time.perf_counter() - t0
             datasets.append(data_dir)
