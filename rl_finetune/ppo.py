@@ -101,6 +101,11 @@ class FinetuneConfig:
     # where PPO without it left it at 95 to 137 % (docs/ppo.md, "Seeing the crash").
     crash_response: bool = True
     crash_lr: float = 0.2
+    # Hold the crash response's learning rate at ``crash_lr`` while the others decay. Why it
+    # may be safe: where the map learned a stop, it stopped moving by itself (the clipped
+    # target speed gives it no gradient), while in a seed where it first drifted the wrong
+    # way the decayed rate ran out before the stop was learned (docs/ppo.md)
+    hold_crash_lr: bool = False
     # m/s: the spread of the sampled target speed while the ego has not stopped since a
     # crash (the speed_lateral sampler; fixed, not learned). 0: the log-std's, as elsewhere
     crash_speed_std: float = 3.0
@@ -208,6 +213,15 @@ def centred_within_crashes(adv: torch.Tensor, obs: dict[str, torch.Tensor]) -> t
     return torch.where(crashed, adv - adv[crashed].mean(), adv)
 
 
+def group_learning_rate(
+    group: str, lr_now: float, lr_start: float, scales: dict[str, float], hold_crash_lr: bool
+) -> float:
+    """One optimizer group's learning rate: the schedule's rate now (its start for the crash
+    response when ``hold_crash_lr``), times the group's scale (1 for the actor)."""
+    base = lr_start if group == "crash" and hold_crash_lr else lr_now
+    return base * scales.get(group, 1.0)
+
+
 class RegularisedPPO(PPO):
     """PPO with critic warm-up, a decaying BC regulariser and per-group learning rates."""
 
@@ -221,6 +235,7 @@ class RegularisedPPO(PPO):
         bc_decay_iters: int = 1,
         critic_lr_scale: float = 10.0,
         crash_lr_scale: float = 1.0,
+        hold_crash_lr: bool = False,
         crash_baseline: bool = False,
         **kwargs: Any,
     ) -> None:
@@ -229,6 +244,7 @@ class RegularisedPPO(PPO):
         self.bc_decay_iters = max(1, bc_decay_iters)
         self.critic_lr_scale = critic_lr_scale
         self.crash_lr_scale = crash_lr_scale
+        self.hold_crash_lr = hold_crash_lr
         self.crash_baseline = crash_baseline
         self.iterations_trained = 0
         super().__init__(*args, **kwargs)
@@ -240,8 +256,10 @@ class RegularisedPPO(PPO):
         self.policy.set_training_mode(True)
         lr = self.lr_schedule(self._current_progress_remaining)
         scales = {"critic": self.critic_lr_scale, "crash": self.crash_lr_scale}
+        start_lr = self.lr_schedule(1.0)  # progress_remaining is 1 at the start
         for group in self.policy.optimizer.param_groups:
-            group["lr"] = lr * scales.get(group.get("name", "actor"), 1.0)
+            name = group.get("name", "actor")
+            group["lr"] = group_learning_rate(name, lr, start_lr, scales, self.hold_crash_lr)
         self.logger.record("train/learning_rate", lr)
         clip = self.clip_range(self._current_progress_remaining)  # type: ignore[operator]
         frozen = self.iterations_trained < self.critic_warmup_iters
@@ -460,6 +478,7 @@ def finetune(init: Path, out: Path, cfg: FinetuneConfig, progress_bar: bool = Tr
                 bc_decay_iters=cfg.resolved_bc_decay_iters,
                 critic_lr_scale=cfg.critic_lr_scale,
                 crash_lr_scale=cfg.crash_lr / cfg.lr,
+                hold_crash_lr=cfg.hold_crash_lr,
                 crash_baseline=cfg.crash_baseline,
                 seed=cfg.seed,
                 device="cpu",

@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from plantrl.eval.benchmark import run_route
-from plantrl.rl_finetune.ppo import FinetuneConfig, centred_within_crashes, finetune
+from plantrl.rl_finetune.ppo import FinetuneConfig, centred_within_crashes, finetune, group_learning_rate
 
 TINY = dict(
     n_envs=2,
@@ -47,6 +47,17 @@ def test_post_crash_options_without_the_crash_response_are_refused(option: str) 
     with pytest.raises(ValueError, match="set crash_baseline=false too"):
         FinetuneConfig(crash_response=False)  # the baseline is on by default
     assert not FinetuneConfig(crash_response=False, crash_baseline=False).crash_response
+
+
+def test_a_held_crash_rate_stays_at_its_start_while_the_others_decay() -> None:
+    scales = {"critic": 10.0, "crash": 0.2 / 1e-5}
+    late, start = 1e-6, 1e-5  # a tenth of the run left
+    assert group_learning_rate("crash", late, start, scales, hold_crash_lr=True) == pytest.approx(0.2)
+    assert group_learning_rate("crash", late, start, scales, hold_crash_lr=False) == pytest.approx(0.02)
+    for held in (True, False):  # the actor's and the critic's rates decay either way
+        assert group_learning_rate("actor", late, start, scales, held) == pytest.approx(1e-6)
+        assert group_learning_rate("critic", late, start, scales, held) == pytest.approx(1e-5)
+    assert not FinetuneConfig().hold_crash_lr  # off by default
 
 
 def test_the_bc_regulariser_decays_over_the_whole_run_unless_told() -> None:
