@@ -96,16 +96,17 @@ class FinetuneConfig:
     bc_decay_iters: int | None = None
     # The actor's learned reaction to ``collided`` (ModelConfig.crash_response): two
     # numbers, an affine map of the target speed after a crash, from the identity. Their own
-    # learning rate (linearly to 0 like the others): the actor's 1e-5 would hardly move them.
+    # learning rate (held, see ``hold_crash_lr``): the actor's 1e-5 would hardly move them.
     # On by default: over three seeds it cut post-crash driving to 5, 30 and 3 % of IL's,
     # where PPO without it left it at 95 to 137 % (docs/ppo.md, "Seeing the crash").
     crash_response: bool = True
     crash_lr: float = 0.2
-    # Hold the crash response's learning rate at ``crash_lr`` while the others decay. Why it
-    # may be safe: where the map learned a stop, it stopped moving by itself (the clipped
-    # target speed gives it no gradient), while in a seed where it first drifted the wrong
-    # way the decayed rate ran out before the stop was learned (docs/ppo.md)
-    hold_crash_lr: bool = False
+    # Hold the crash response's learning rate at ``crash_lr`` while the others decay. Why:
+    # in a seed where the map first drifted the wrong way, the decaying rate ran out before
+    # the stop was learned (post-crash driving 30 % of IL's); held, the same seed learned it
+    # (3 %). Where the map has learned a stop it no longer moves, held or not: the clipped
+    # target speed leaves it no gradient (docs/ppo.md, "The defaults")
+    hold_crash_lr: bool = True
     # m/s: the spread of the sampled target speed while the ego has not stopped since a
     # crash (the speed_lateral sampler; fixed, not learned). 0: the log-std's, as elsewhere
     crash_speed_std: float = 3.0

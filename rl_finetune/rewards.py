@@ -56,14 +56,17 @@ TERMS = (
     "comfort",
 )
 # Scaled so a 250 m route earns 2.5: returns stay near 1, where a fresh value head can
-# follow them within the critic warm-up. A 5 m/s vehicle impact costs as much as 200 m of
+# follow them within the critic warm-up. A 5 m/s vehicle impact costs as much as 400 m of
 # progress; a metre driven on after a crash ten times what a metre of progress earns. Braking
-# by 2 m/s after a crash (about what one decision of braking does) earns 0.2.
+# by 2 m/s after a crash (about what one decision of braking does) earns 0.2. The collision
+# weights were half these until the crash learning rate was held (docs/ppo.md, "The
+# defaults"): doubled, they cut collisions in both seeds tried, and with the held rate the
+# stop after a crash was learned in both
 DEFAULT_WEIGHTS = {
     "progress": 0.01,
-    "collision_vehicle": -1.0,
-    "collision_pedestrian": -2.0,
-    "collision_static": -0.6,
+    "collision_vehicle": -2.0,
+    "collision_pedestrian": -4.0,
+    "collision_static": -1.2,
     "post_crash": -0.1,
     "post_crash_braking": 0.1,
     "red_light": -0.5,

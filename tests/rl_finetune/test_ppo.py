@@ -57,7 +57,7 @@ def test_a_held_crash_rate_stays_at_its_start_while_the_others_decay() -> None:
     for held in (True, False):  # the actor's and the critic's rates decay either way
         assert group_learning_rate("actor", late, start, scales, held) == pytest.approx(1e-6)
         assert group_learning_rate("critic", late, start, scales, held) == pytest.approx(1e-5)
-    assert not FinetuneConfig().hold_crash_lr  # off by default
+    assert FinetuneConfig().hold_crash_lr  # on by default
 
 
 def test_the_bc_regulariser_decays_over_the_whole_run_unless_told() -> None:
