@@ -105,7 +105,7 @@ class FinetuneConfig:
     # in a seed where the map first drifted the wrong way, the decaying rate ran out before
     # the stop was learned (post-crash driving 30 % of IL's); held, the same seed learned it
     # (3 %). Where the map has learned a stop it no longer moves, held or not: the clipped
-    # target speed leaves it no gradient (docs/ppo.md, "The defaults")
+    # target speed leaves it no gradient (docs/ppo.md, "The defaults (since 3d99d02)")
     hold_crash_lr: bool = True
     # m/s: the spread of the sampled target speed while the ego has not stopped since a
     # crash (the speed_lateral sampler; fixed, not learned). 0: the log-std's, as elsewhere

@@ -60,7 +60,7 @@ TERMS = (
 # progress; a metre driven on after a crash ten times what a metre of progress earns. Braking
 # by 2 m/s after a crash (about what one decision of braking does) earns 0.2. The collision
 # weights were half these until the crash learning rate was held (docs/ppo.md, "The
-# defaults"): doubled, they cut collisions in both seeds tried, and with the held rate the
+# defaults (since 3d99d02)"): doubled, they cut collisions in both seeds tried, and with the held rate the
 # stop after a crash was learned in both
 DEFAULT_WEIGHTS = {
     "progress": 0.01,

@@ -9,7 +9,13 @@ import pytest
 import torch
 
 from plantrl.eval.benchmark import run_route
-from plantrl.rl_finetune.ppo import FinetuneConfig, centred_within_crashes, finetune, group_learning_rate
+from plantrl.rl_finetune.ppo import (
+    FinetuneConfig,
+    RegularisedPPO,
+    centred_within_crashes,
+    finetune,
+    group_learning_rate,
+)
 
 TINY = dict(
     n_envs=2,
@@ -87,6 +93,13 @@ def test_finetune_writes_a_run_logs_its_terms_and_resumes(tiny_plant_run: Path, 
     again = finetune(tiny_plant_run, out, FinetuneConfig(total_decisions=96, **TINY), progress_bar=False)
     assert again["decisions"] == 96 and again["iterations"] == 3  # resumed, not restarted
     assert max(v.get("relative_l2", 0) for v in again["param_drift"].values()) > 0  # it trained
+    lrs = {
+        g["name"]: g["lr"]
+        for g in RegularisedPPO.load(out / "ppo.zip", device="cpu").policy.optimizer.param_groups
+    }
+    cfg = FinetuneConfig()
+    assert lrs["crash"] == pytest.approx(cfg.crash_lr)  # held (the default) at its start
+    assert lrs["actor"] < cfg.lr / 2  # while the actor's decayed (to 0 at the last update)
     history = [json.loads(line) for line in (out / "eval_history.jsonl").read_text().splitlines()]
     assert [h["iteration"] for h in history] == [0, 1, 2]
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
