@@ -59,9 +59,9 @@ class FinetuneConfig:
     suite: str = "short"
     split: str = "train"
     eval_split: str = "val"
-    # PPO env steps, one per 0.25 s decision: 180 iterations, 22 to 30 min on 2 cores alone. The
-    # defaults before bb2c962 (a third of it, no crash baseline) left post-crash driving
-    # above the bar in each of three seeds (docs/ppo.md, "The defaults")
+    # PPO env steps, one per 0.25 s decision: 180 iterations, 22 to 30 min on 2 cores alone.
+    # The defaults before bb2c962 (a third of it, no crash baseline) left post-crash driving
+    # above the bar in each of three seeds (docs/ppo.md, "The defaults from bb2c962")
     total_decisions: int = 92_160
     n_envs: int = 4
     vec_env: str = "subproc"  # "subproc" or "dummy"

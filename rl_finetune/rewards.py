@@ -59,9 +59,9 @@ TERMS = (
 # follow them within the critic warm-up. A 5 m/s vehicle impact costs as much as 400 m of
 # progress; a metre driven on after a crash ten times what a metre of progress earns. Braking
 # by 2 m/s after a crash (about what one decision of braking does) earns 0.2. The collision
-# weights were half these until the crash learning rate was held (docs/ppo.md, "The
-# defaults (since 3d99d02)"): doubled, they cut collisions in both seeds tried, and with the held rate the
-# stop after a crash was learned in both
+# weights were half these until 3d99d02: doubled, with the crash learning rate held, they
+# cut collisions in all three seeds against their earlier runs, and the stop after a crash
+# was learned in all three (docs/ppo.md, "The defaults (since 3d99d02)")
 DEFAULT_WEIGHTS = {
     "progress": 0.01,
     "collision_vehicle": -2.0,
