@@ -74,3 +74,24 @@ def load(path: Path, expect: ModelConfig | None = None) -> tuple[PlanT, dict[str
     model = PlanT(cfg)
     model.load_state_dict(blob["state_dict"])
     return model, blob.get("meta", {})
+
+
+def average(paths: list[Path]) -> PlanT:
+    """The PlanT whose weights are the mean of these checkpoints' (a "model soup"): all
+    must share one model config; integer tensors, if any, must be equal. Meant for PPO runs
+    from one starting model, which stay within about 0.1 % of its weights (docs/ppo.md,
+    "Averaging the weights of runs")."""
+    if not paths:
+        raise ValueError("average: no checkpoints given")
+    first, _ = load(paths[0])
+    states = [first.state_dict()] + [load(p, expect=first.cfg)[0].state_dict() for p in paths[1:]]
+    mean = {}
+    for key, value in states[0].items():
+        if value.is_floating_point():
+            mean[key] = torch.stack([s[key] for s in states]).mean(dim=0)
+        elif any(not torch.equal(s[key], value) for s in states[1:]):
+            raise CheckpointError(f"{key}: an integer tensor differs between {paths[0]} and the others")
+        else:
+            mean[key] = value
+    first.load_state_dict(mean)
+    return first

@@ -13,8 +13,6 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import torch
-
 from plantrl.policies import checkpoint
 
 
@@ -23,19 +21,8 @@ def main(argv: list[str]) -> int:
         print(__doc__, file=sys.stderr)
         return 2
     out, sources = Path(argv[0]), [checkpoint.resolve(Path(a)) for a in argv[1:]]
-    first, _ = checkpoint.load(sources[0])
-    models = [first] + [checkpoint.load(p, expect=first.cfg)[0] for p in sources[1:]]
-    states = [m.state_dict() for m in models]
-    mean = {}
-    for key, value in states[0].items():
-        if value.is_floating_point():
-            mean[key] = torch.stack([s[key] for s in states]).mean(dim=0)
-        else:  # integer buffers, if any, must agree
-            if any(not torch.equal(s[key], value) for s in states[1:]):
-                raise ValueError(f"{key}: integer tensor differs between checkpoints")
-            mean[key] = value
-    first.load_state_dict(mean)
-    checkpoint.save(out, first, meta={"averaged_from": [str(p) for p in sources]})
+    soup = checkpoint.average(sources)
+    checkpoint.save(out, soup, meta={"averaged_from": [str(p) for p in sources]})
     print(f"{out}: mean of {len(sources)} checkpoints")
     return 0
 

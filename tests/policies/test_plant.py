@@ -93,6 +93,20 @@ def test_checkpoint_round_trip_and_clear_errors(tmp_path: Path) -> None:
         preset("tiny", representation="SPLINE")
 
 
+def test_average_of_checkpoints_is_the_mean_of_their_weights(tmp_path: Path) -> None:
+    torch.manual_seed(0)
+    a, b = PlanT(preset("tiny")), PlanT(preset("tiny"))  # two different initialisations
+    fa, fb = checkpoint.save(tmp_path / "a.pt", a), checkpoint.save(tmp_path / "b.pt", b)
+    soup = checkpoint.average([fa, fb]).state_dict()
+    sa, sb = a.state_dict(), b.state_dict()
+    assert any(not torch.equal(sa[k], sb[k]) for k in sa)
+    for key in sa:
+        assert torch.allclose(soup[key], (sa[key] + sb[key]) / 2), key
+    other = checkpoint.save(tmp_path / "c.pt", PlanT(preset("tiny", crash_response=True)))
+    with pytest.raises(checkpoint.CheckpointError, match="another model config.*crash_response"):
+        checkpoint.average([fa, other])
+
+
 def _arc(s: torch.Tensor, radius: float = 45.0) -> torch.Tensor:
     """Points at arc lengths ``s`` of a right-hand bend starting at the ego."""
     a = s / radius
