@@ -215,6 +215,7 @@ def cmd_train_bc(args: argparse.Namespace) -> int:
 def cmd_finetune(args: argparse.Namespace) -> int:
     import dataclasses
 
+    from plantrl.rl_finetune.averaged import RunsFailed
     from plantrl.rl_finetune.ppo import FinetuneConfig, finetune
     from plantrl.rl_finetune.rewards import RewardConfig
 
@@ -232,6 +233,8 @@ def cmd_finetune(args: argparse.Namespace) -> int:
             continue
         if key == "reward":
             raise SystemExit("--set: give reward weights one by one, as reward.TERM=WEIGHT")
+        if key == "seed":  # one run with this seed, as in the commands from before ``seeds``
+            key, value = "seeds", f"[{value}]"
         try:
             overrides[key] = json.loads(value)  # numbers, true/false
         except json.JSONDecodeError:
@@ -242,15 +245,23 @@ def cmd_finetune(args: argparse.Namespace) -> int:
         raise SystemExit(f"--set: unknown FinetuneConfig fields {unknown}; known: {sorted(known)}")
     if args.decisions is not None:
         overrides["total_decisions"] = args.decisions
+    if args.seeds is not None:
+        overrides["seeds"] = _int_list("--seeds", args.seeds)
     if weights:
         try:
             overrides["reward"] = RewardConfig.with_weights(**weights)
         except ValueError as err:
             raise SystemExit(f"--set: {err}") from None
     cfg = FinetuneConfig(**overrides)  # type: ignore[arg-type]
-    result = finetune(Path(args.init), Path(args.out), cfg)
-    print(json.dumps({k: v for k, v in result.items() if k != "param_drift"}))
-    print(f"wrote {args.out}/model.pt, {args.out}/ppo.zip, {args.out}/eval_history.jsonl, {args.out}/tb/")
+    try:
+        result = finetune(Path(args.init), Path(args.out), cfg)
+    except RunsFailed as err:  # the runs printed their own errors
+        raise SystemExit(f"plantrl finetune: error: {err}") from None
+    print(json.dumps({k: v for k, v in result.items() if k not in ("param_drift", "members")}))
+    if len(cfg.seeds) > 1:
+        print(f"wrote {args.out}/model.pt (the mean of the runs' weights), {args.out}/seed_<n>/ (a run each)")
+    else:
+        print(f"wrote {args.out}/model.pt, {args.out}/ppo.zip, {args.out}/eval_history.jsonl, {args.out}/tb/")
     return 0
 
 
@@ -429,7 +440,15 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("finetune", help="PPO fine-tuning of a BC run (stable-baselines3), resumable")
     p.add_argument("--init", required=True, help="a BC run folder or PlanT checkpoint")
     p.add_argument("--out", required=True)
-    p.add_argument("--decisions", type=int, default=None, help="total PPO env steps (default: the config's)")
+    p.add_argument(
+        "--decisions", type=int, default=None, help="PPO env steps per run (default: the config's)"
+    )
+    p.add_argument(
+        "--seeds",
+        default=None,
+        help="one PPO run per seed, e.g. 10,11,12 (the default): several train at once and the "
+        "result is the mean of their weights; one seed: a single run",
+    )
     p.add_argument(
         "--set", action="append", metavar="KEY=VALUE", help="override a FinetuneConfig field, e.g. n_envs=4"
     )

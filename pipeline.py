@@ -28,6 +28,10 @@ class PipelinePreset:
     probe_seeds: int | None  # probe seeds per probe; None = all 5
     workers: int = 2
     ppo_n_steps: int = 128
+    # One PPO run per seed, several trained at once and averaged (FinetuneConfig.seeds).
+    # The small presets train one: three would take about twice the wall time, and the
+    # mean was measured at the full budget only (docs/ppo.md)
+    ppo_seeds: tuple[int, ...] = (0,)
 
 
 PIPELINE_PRESETS = {
@@ -51,6 +55,7 @@ PIPELINE_PRESETS = {
         ppo_eval_every=15,
         eval_routes=None,
         probe_seeds=None,
+        ppo_seeds=(10, 11, 12),
     ),
     "smoke": PipelinePreset(
         collect_routes=11,
@@ -99,12 +104,14 @@ def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
     )
     dagger = train_dagger(out / "data", out / "bc", BCConfig(preset=p.bc_preset), dagger_cfg)
     bc = dagger["stages"][-1]["train"]
-    _stage(3, f"finetune: PPO for {p.ppo_decisions} decisions -> {out / 'ppo'}")
+    runs = f"{len(p.ppo_seeds)} runs at once, averaged" if len(p.ppo_seeds) > 1 else "one run"
+    _stage(3, f"finetune: PPO for {p.ppo_decisions} decisions ({runs}) -> {out / 'ppo'}")
     ppo_cfg = FinetuneConfig(
         total_decisions=p.ppo_decisions,
         n_steps=p.ppo_n_steps,
         eval_every=p.ppo_eval_every,
         batch_size=min(256, p.ppo_n_steps * 4),
+        seeds=p.ppo_seeds,
     )
     ppo = finetune(out / "bc", out / "ppo", ppo_cfg)
     summaries = {}
@@ -132,14 +139,14 @@ def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
         f"Pipeline preset `{preset_name}`: data {data['samples']} samples from {data['kept_routes']} routes; "
         f"BC `{p.bc_preset}` with {p.dagger_rounds} DAgger round(s), "
         f"{epochs:.1f} epochs in all; PPO {ppo['decisions']} decisions "
-        f"({ppo['iterations']} iterations)."
+        f"({ppo['iterations']} iterations), {runs}."
     )
     write_report([out / "eval" / n for n in drivers], out / "probes", out / "report.md", preamble=preamble)
     result = {
         "preset": preset_name,
         "data": data,
         "bc": bc,
-        "ppo": {k: v for k, v in ppo.items() if k != "param_drift"},
+        "ppo": {k: v for k, v in ppo.items() if k not in ("param_drift", "members")},
         "eval": {
             k: {m: s[m] for m in ("ds", "rc", "success_rate", "collisions_per_km", "post_crash_m")}
             for k, s in summaries.items()

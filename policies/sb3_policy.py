@@ -361,25 +361,33 @@ class _SB3Distribution:
 
 
 def parameter_drift(policy: PlanTPolicy) -> dict[str, dict[str, float]]:
-    """Per top-level actor module: relative L2 distance of its weights from the BC weights."""
-    ref = dict(policy.reference.named_parameters())
+    """Per top-level actor module: relative L2 distance of its weights from the BC weights;
+    the log-std; the crash response's gain and offset."""
+    out = weight_drift(policy.actor, policy.reference)
+    out["log_std"] = {"value": float(np.mean(policy.log_std.detach().numpy())), "parameters": 2}
+    return out
+
+
+def weight_drift(model: PlanT, reference: PlanT) -> dict[str, dict[str, float]]:
+    """Per top-level module of ``model``: the relative L2 distance of its weights from
+    ``reference``'s, and the crash response's gain and offset where it has one."""
+    ref = dict(reference.named_parameters())
     groups: dict[str, list[float]] = {}
-    for name, p in policy.actor.named_parameters():
+    for name, p in model.named_parameters():
         if name == "crash_speed_map":  # given as gain and offset below: from 0, a relative L2 means nothing
             continue
         top = name.split(".")[0]
-        d = float((p.detach() - ref[name]).pow(2).sum())
-        n = float(ref[name].pow(2).sum())
+        d = float((p.detach() - ref[name].detach()).pow(2).sum())
+        n = float(ref[name].detach().pow(2).sum())
         acc = groups.setdefault(top, [0.0, 0.0, 0.0])
         acc[0] += d
         acc[1] += n
         acc[2] += p.numel()
-    out = {
+    out: dict[str, dict[str, float]] = {
         top: {"relative_l2": math.sqrt(d / max(n, 1e-12)), "parameters": int(k)}
         for top, (d, n, k) in groups.items()
     }
-    out["log_std"] = {"value": float(np.mean(policy.log_std.detach().numpy())), "parameters": 2}
-    speed_map = policy.actor.crash_speed_map
+    speed_map = model.crash_speed_map
     if speed_map is not None:
         log_gain, offset = (float(v) for v in speed_map.detach())
         out["crash_speed_map"] = {"gain": math.exp(log_gain), "offset": offset, "parameters": 2}

@@ -35,7 +35,9 @@ def bench_plant_ppo(
     from plantrl.rl_finetune.ppo import FinetuneConfig, RegularisedPPO, make_vec_env
 
     torch.set_num_threads(threads)
-    cfg = FinetuneConfig(n_envs=n_envs, vec_env=vec_env, torch_threads=threads, critic_token=critic_token)
+    cfg = FinetuneConfig(
+        n_envs=n_envs, vec_env=vec_env, torch_threads=threads, critic_token=critic_token, seeds=(0,)
+    )
     n_steps = max(cfg.batch_size // n_envs, min(cfg.n_steps, decisions // n_envs))
     cfg = dataclasses.replace(cfg, n_steps=n_steps)
     with tempfile.TemporaryDirectory() as tmp:

@@ -124,11 +124,22 @@ class FinetuneConfig:
     eval_every: int = 15  # iterations; 0: never. 12 evaluations over the default run
     eval_routes: int = 22  # the first routes of the eval split (2 per short family)
     eval_workers: int = 2
-    torch_threads: int = 2
-    seed: int = 0
+    torch_threads: int = 2  # per run: three runs at once share 2 cores (measured so)
+    # One PPO run per seed. Several: trained at once, the result is the mean of their
+    # weights (rl_finetune/averaged.py). Why three by default: runs from one starting model
+    # end far apart (collisions 38 to 76 % of IL's over four seeds from one model), and the
+    # mean of three runs' weights drove better than the runs themselves did on average, in
+    # each of three starting models (docs/ppo.md, "Three runs and the mean of their
+    # weights"). Three runs at once take 49 to 53 min on 2 cores. One seed: a single run
+    # written into ``out`` itself (the layout of every run before the average existed).
+    seeds: tuple[int, ...] = (10, 11, 12)
     reward: RewardConfig = dataclasses.field(default_factory=RewardConfig)
 
     def __post_init__(self) -> None:
+        seeds = (self.seeds,) if isinstance(self.seeds, int) else tuple(self.seeds)
+        object.__setattr__(self, "seeds", seeds)  # a list from JSON or --set, kept hashable
+        if not seeds or len(set(seeds)) != len(seeds) or not all(isinstance(s, int) for s in seeds):
+            raise ValueError(f"FinetuneConfig.seeds must be distinct integers, at least one, got {seeds!r}")
         if self.vec_env not in ("subproc", "dummy"):
             raise ValueError(f"FinetuneConfig.vec_env must be 'subproc' or 'dummy', got {self.vec_env!r}")
         for name in ("total_decisions", "n_envs", "n_steps", "batch_size", "n_epochs"):
@@ -159,6 +170,17 @@ class FinetuneConfig:
             )
         if self.bc_decay_iters is not None and self.bc_decay_iters < 1:
             raise ValueError(f"FinetuneConfig.bc_decay_iters must be >= 1 or None, got {self.bc_decay_iters}")
+
+    @property
+    def seed(self) -> int:
+        """The seed of a single run (one of ``seeds``, see ``member``)."""
+        if len(self.seeds) != 1:
+            raise ValueError(f"FinetuneConfig: the seeds {self.seeds} make several runs, not one")
+        return self.seeds[0]
+
+    def member(self, seed: int) -> FinetuneConfig:
+        """The config of the single run with this seed."""
+        return dataclasses.replace(self, seeds=(seed,))
 
     @property
     def iterations(self) -> int:
@@ -195,6 +217,8 @@ class FinetuneConfig:
     def from_dict(cls, d: dict[str, Any]) -> FinetuneConfig:
         d = dict(d)
         d["reward"] = RewardConfig(**d.get("reward", {}))
+        if "seed" in d:  # a run's config.json from before ``seeds``: one run
+            d["seeds"] = (d.pop("seed"),)
         return cls(**d)
 
 
@@ -432,9 +456,19 @@ def make_vec_env(cfg: FinetuneConfig) -> VecEnv:
 
 
 def finetune(init: Path, out: Path, cfg: FinetuneConfig, progress_bar: bool = True) -> dict[str, Any]:
-    """Run (or resume) PPO fine-tuning; returns the run's summary."""
-    torch.set_num_threads(cfg.torch_threads)
-    out = Path(out)
+    """Run (or resume) PPO fine-tuning; returns the run's summary. Several ``cfg.seeds``:
+    one run per seed, all at once, and the mean of their weights (``rl_finetune/averaged.py``)."""
+    if len(cfg.seeds) > 1:
+        from plantrl.rl_finetune.averaged import finetune_averaged  # it runs finetune_run per seed
+
+        return finetune_averaged(init, out, cfg, progress_bar)
+    return finetune_run(init, out, cfg, progress_bar)
+
+
+def start_run_folder(init: Path, out: Path, cfg: FinetuneConfig) -> Path:
+    """Checks ``init`` and a config already in ``out``, writes ``out/config.json``; returns
+    the resolved checkpoint. A resumed run may be given a longer budget; anything else must
+    match (a config.json written before ``seeds`` existed reads as its one seed)."""
     out.mkdir(parents=True, exist_ok=True)
     ckpt = checkpoint.resolve(init)
     if checkpoint.load(ckpt)[0].cfg.map_token:
@@ -442,17 +476,29 @@ def finetune(init: Path, out: Path, cfg: FinetuneConfig, progress_bar: bool = Tr
             f"{ckpt}: a model with the map token; fine-tuning renders no map rasters yet, "
             "so it takes models without it only"
         )
-    config_path, zip_path = out / "config.json", out / "ppo.zip"
+    config_path = out / "config.json"
     resolved = json.loads(json.dumps({"init": str(ckpt), "finetune": cfg.to_dict()}))
     if config_path.exists():
         saved = json.loads(config_path.read_text())
-        # a resumed run may be given a longer budget; anything else must match
-        saved["finetune"].pop("total_decisions", None)
-        mine = {"init": resolved["init"], "finetune": dict(resolved["finetune"])}
-        mine["finetune"].pop("total_decisions")
-        if saved != mine:
+        saved_cfg, mine = dict(saved.get("finetune", {})), dict(resolved["finetune"])
+        if "seed" in saved_cfg:
+            saved_cfg["seeds"] = [saved_cfg.pop("seed")]
+        for d in (saved_cfg, mine):
+            d.pop("total_decisions", None)
+        if (saved.get("init"), saved_cfg) != (resolved["init"], mine):
             raise ValueError(f"{out}: a run with another config or init is there; use a new --out")
     atomic.write_json(config_path, resolved)
+    return ckpt
+
+
+def finetune_run(
+    init: Path, out: Path, cfg: FinetuneConfig, progress_bar: bool = True, bar_position: int = 0
+) -> dict[str, Any]:
+    """Run (or resume) one PPO run (``cfg`` with one seed) into ``out``; returns its summary."""
+    torch.set_num_threads(cfg.torch_threads)
+    out = Path(out)
+    ckpt = start_run_folder(init, out, cfg)
+    zip_path = out / "ppo.zip"
     venv = make_vec_env(cfg)
     try:
         if zip_path.exists():
@@ -492,7 +538,7 @@ def finetune(init: Path, out: Path, cfg: FinetuneConfig, progress_bar: bool = Tr
         if remaining > 0:
             callbacks = [RewardTermLogger(), SaveAndEvaluate(out, cfg), _SaveZip(zip_path)]
             if progress_bar:
-                callbacks.append(_Progress(cfg.total_decisions, model.num_timesteps))
+                callbacks.append(_Progress(cfg.total_decisions, model.num_timesteps, cfg.seed, bar_position))
             model.learn(
                 remaining, callback=CallbackList(callbacks), reset_num_timesteps=False, tb_log_name="ppo"
             )
@@ -521,12 +567,18 @@ def finetune(init: Path, out: Path, cfg: FinetuneConfig, progress_bar: bool = Tr
 class _Progress(BaseCallback):
     """A tqdm bar over decisions (SB3's own bar needs ``rich``, which we do not install)."""
 
-    def __init__(self, total: int, done: int) -> None:
+    def __init__(self, total: int, done: int, seed: int, position: int) -> None:
         super().__init__()
-        self.total, self.done = total, done
+        self.total, self.done, self.seed, self.position = total, done, seed, position
 
     def _on_training_start(self) -> None:
-        self.bar = tqdm(total=self.total, initial=self.done, desc="finetune", unit="decision")
+        self.bar = tqdm(
+            total=self.total,
+            initial=self.done,
+            desc=f"finetune seed {self.seed}",
+            unit="decision",
+            position=self.position,  # runs trained at once keep a line each
+        )
 
     def _on_step(self) -> bool:
         self.bar.update(self.training_env.num_envs)

@@ -114,6 +114,10 @@ def test_finetune_probe_and_report_refuse_bad_input_clearly(
         finetune_with("reward.post_crash=x")
     assert main(["finetune", "--init", str(tmp_path / "nothing"), "--out", str(tmp_path / "o")]) == 2
     assert "no PlanT checkpoint" in capsys.readouterr().err
+    assert finetune_with("seed=3") == 2  # the commands from before ``seeds``: one run, config accepted
+    assert "no PlanT checkpoint" in capsys.readouterr().err
+    assert main(["finetune", "--init", str(tmp_path), "--out", str(tmp_path / "o"), "--seeds", "1,1"]) == 2
+    assert "seeds must be distinct integers" in capsys.readouterr().err
     assert main(["probe", "obstacle_teleport", "--driver", "expert", "--out", str(tmp_path)]) == 2
     assert "unknown probe 'obstacle_teleport'" in capsys.readouterr().err
     assert main(["report", str(tmp_path / "missing"), "--out", str(tmp_path / "r.md")]) == 2

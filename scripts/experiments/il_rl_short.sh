@@ -9,7 +9,7 @@ plantrl train-bc --data "$R/data_train" --out "$R/bc_cpu_s0" --preset cpu --epoc
 plantrl evaluate --driver "bc:$R/bc_cpu_s0" --split test --out "$R/eval/bc"
 plantrl evaluate --driver expert --split test --out "$R/eval/expert"
 plantrl evaluate --driver lane-follower --split test --out "$R/eval/lane-follower"
-plantrl finetune --init "$R/bc_cpu_s0" --out "$R/ppo_cpu"
+plantrl finetune --init "$R/bc_cpu_s0" --out "$R/ppo_cpu" --seeds 0  # one run, as in docs/ppo.md
 plantrl evaluate --driver "ppo:$R/ppo_cpu" --split test --out "$R/eval/ppo"
 plantrl probe all --driver expert --driver "bc:$R/bc_cpu_s0" --driver "ppo:$R/ppo_cpu" --out "$R/probes"
 plantrl report "$R/eval/expert" "$R/eval/lane-follower" "$R/eval/bc" "$R/eval/ppo" --probes "$R/probes" --out "$R/report.md"

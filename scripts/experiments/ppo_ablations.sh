@@ -5,7 +5,7 @@ set -euo pipefail
 BC=$1
 OUT=${2:-runs/ablations}
 N=4096  # decisions per run: 8 iterations
-COMMON=(--decisions "$N" --set eval_every=2 --set eval_routes=22)
+COMMON=(--decisions "$N" --seeds 0 --set eval_every=2 --set eval_routes=22)  # one run each, as measured
 plantrl finetune --init "$BC" --out "$OUT/speed_lateral" "${COMMON[@]}"
 plantrl finetune --init "$BC" --out "$OUT/plan" "${COMMON[@]}" --set sampler=plan
 plantrl finetune --init "$BC" --out "$OUT/no_warmup_no_reg" "${COMMON[@]}" --set critic_warmup_iters=0 --set bc_coef=0

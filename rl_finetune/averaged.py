@@ -1,0 +1,98 @@
+"""Several PPO runs from one BC model, trained at once, and the mean of their weights.
+
+Why: PPO runs from one starting model end far apart (docs/ppo.md, "The spread between
+runs of one starting model"), while each moves the BC weights by about 0.1 %, so their
+mean is a model near all of them: a "model soup". ``finetune`` comes here when
+``FinetuneConfig.seeds`` holds more than one seed; ``finetune_averaged(init, out, cfg)``
+
+- trains one whole run per seed into ``out/seed_<n>/`` (``ppo.finetune_run``: resumable,
+  with its own ``ppo.zip``, TensorBoard, eval history and exports), all at once, each in a
+  process of its own (the spawn start method: its envs are processes again);
+- then writes to ``out``: ``config.json`` (the config with all seeds); ``model.pt``, the
+  mean of the runs' final ``model.pt`` (what ``evaluate --driver ppo:OUT`` reads);
+  ``param_drift.json``, how far that mean moved from the BC weights; ``finetune.json``.
+
+A killed or failed run leaves the others' folders as they are; the same command again
+resumes each run where it stopped and writes the mean when all are done.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import time
+from pathlib import Path
+from typing import Any
+
+from plantrl import atomic
+from plantrl.policies import checkpoint
+from plantrl.policies.sb3_policy import weight_drift
+from plantrl.rl_finetune.ppo import FinetuneConfig, finetune_run, start_run_folder
+
+
+class RunsFailed(RuntimeError):
+    """One or more of the runs trained at once ended with an error."""
+
+
+def member_folder(out: Path, seed: int) -> Path:
+    return Path(out) / f"seed_{seed}"
+
+
+def _train_member(init: str, out: str, cfg: FinetuneConfig, position: int, progress_bar: bool) -> None:
+    finetune_run(Path(init), Path(out), cfg, progress_bar=progress_bar, bar_position=position)
+
+
+def finetune_averaged(
+    init: Path, out: Path, cfg: FinetuneConfig, progress_bar: bool = True
+) -> dict[str, Any]:
+    """Train (or resume) one run per seed of ``cfg.seeds`` at once; write their weight mean.
+    Returns the summary: the runs' budget, wall time, throughput of all runs together, the
+    mean's drift from BC and each run's own summary."""
+    out = Path(out)
+    ckpt = start_run_folder(init, out, cfg)
+    context = multiprocessing.get_context("spawn")  # no forked torch threads or open pipes
+    start = time.perf_counter()
+    runs = []
+    for position, seed in enumerate(cfg.seeds):
+        process = context.Process(
+            target=_train_member,
+            args=(str(ckpt), str(member_folder(out, seed)), cfg.member(seed), position, progress_bar),
+            name=f"finetune-seed-{seed}",
+        )
+        process.start()
+        runs.append((seed, process))
+    try:
+        for _, process in runs:
+            process.join()
+    finally:  # interrupted: stop the others too; each resumes from its last finished iteration
+        for _, process in runs:
+            if process.is_alive():
+                process.terminate()
+                process.join()
+    failed = [seed for seed, process in runs if process.exitcode != 0]
+    if failed:
+        raise RunsFailed(
+            f"{out}: the runs with seeds {failed} failed (their errors are above); "
+            "the same command again resumes every run where it stopped"
+        )
+    elapsed = time.perf_counter() - start
+    members = {s: json.loads((member_folder(out, s) / "finetune.json").read_text()) for s in cfg.seeds}
+    sources = [member_folder(out, seed) / "model.pt" for seed in cfg.seeds]
+    mean = checkpoint.average(sources)
+    checkpoint.save(out / "model.pt", mean, meta={"averaged_from": [str(p) for p in sources]})
+    drift = weight_drift(mean, checkpoint.load(ckpt)[0])
+    atomic.write_json(out / "param_drift.json", drift)
+    first = members[cfg.seeds[0]]
+    summary = {
+        "runs": len(cfg.seeds),
+        "seeds": list(cfg.seeds),
+        "decisions": int(first["decisions"]),  # per run
+        "iterations": int(first["iterations"]),
+        "seconds": elapsed,
+        # all runs together, over the time they ran side by side
+        "decisions_per_s": sum(m["decisions_per_s"] for m in members.values()),
+        "param_drift": drift,
+        "members": {str(s): {k: v for k, v in m.items() if k != "param_drift"} for s, m in members.items()},
+    }
+    atomic.write_json(out / "finetune.json", summary)
+    return summary
