@@ -1,7 +1,9 @@
 """PPO fine-tuning of a BC PlanT with stable-baselines3.
 
 ``finetune(init, out, cfg)`` builds ``PlanTPolicy`` from the BC checkpoint, runs
-``RegularisedPPO`` over the suite's train split and writes to ``out``:
+``RegularisedPPO`` over the suite's train split and writes to ``out`` (for one seed; with
+several, one such run per seed goes into ``out/seed_<n>/`` and ``out/model.pt`` is the mean
+of their weights, ``rl_finetune/averaged.py``):
 
 - ``config.json``: the resolved fine-tuning config;
 - ``ppo.zip``: SB3's save of the whole algorithm (policy, optimizer, counters), written to a
