@@ -132,8 +132,8 @@ class FinetuneConfig:
     # end far apart (collisions 38 to 76 % of IL's over four seeds from one model), and the
     # mean of three runs' weights drove better than the runs themselves did on average, in
     # each of three starting models (docs/ppo.md, "Three runs and the mean of their
-    # weights"). Three runs at once take 49 to 53 min on 2 cores. One seed: a single run
-    # written into ``out`` itself (the layout of every run before the average existed).
+    # weights"). Three runs at once take 49 to 53 min on 2 cores otherwise idle. One seed:
+    # a single run written into ``out`` itself (the layout of every run before).
     seeds: tuple[int, ...] = (10, 11, 12)
     reward: RewardConfig = dataclasses.field(default_factory=RewardConfig)
 
