@@ -95,3 +95,10 @@ def average(paths: list[Path]) -> PlanT:
             mean[key] = value
     first.load_state_dict(mean)
     return first
+
+
+def save_average(out: Path, paths: list[Path]) -> PlanT:
+    """Writes ``average(paths)`` to ``out``, its ``meta`` naming the checkpoints it came from."""
+    mean = average(paths)
+    save(out, mean, meta={"averaged_from": [str(p) for p in paths]})
+    return mean

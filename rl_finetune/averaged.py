@@ -78,8 +78,7 @@ def finetune_averaged(
     elapsed = time.perf_counter() - start
     members = {s: json.loads((member_folder(out, s) / "finetune.json").read_text()) for s in cfg.seeds}
     sources = [member_folder(out, seed) / "model.pt" for seed in cfg.seeds]
-    mean = checkpoint.average(sources)
-    checkpoint.save(out / "model.pt", mean, meta={"averaged_from": [str(p) for p in sources]})
+    mean = checkpoint.save_average(out / "model.pt", sources)
     drift = weight_drift(mean, checkpoint.load(ckpt)[0])
     atomic.write_json(out / "param_drift.json", drift)
     first = members[cfg.seeds[0]]

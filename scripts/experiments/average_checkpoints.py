@@ -21,8 +21,7 @@ def main(argv: list[str]) -> int:
         print(__doc__, file=sys.stderr)
         return 2
     out, sources = Path(argv[0]), [checkpoint.resolve(Path(a)) for a in argv[1:]]
-    soup = checkpoint.average(sources)
-    checkpoint.save(out, soup, meta={"averaged_from": [str(p) for p in sources]})
+    checkpoint.save_average(out, sources)
     print(f"{out}: mean of {len(sources)} checkpoints")
     return 0
 
