@@ -1,11 +1,15 @@
 """Atomic file writes: write to a temporary file in the same folder, then rename, so a
-killed process never leaves a half-written file where a complete one was."""
+killed process never leaves a half-written file where a complete one was; and ``hold``, one
+writing process per run folder."""
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import json
 import os
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -35,3 +39,37 @@ def write_text(path: Path, text: str) -> Path:
 
 def write_json(path: Path, obj: Any) -> Path:
     return write_text(path, json.dumps(obj, indent=2) + "\n")
+
+
+class FolderBusy(RuntimeError):
+    """Another live process is writing to the run folder."""
+
+
+@contextlib.contextmanager
+def hold(folder: Path) -> Iterator[Path]:
+    """Holds ``folder`` (created if missing) for this process while the block runs: a second
+    process that asks for the same folder gets ``FolderBusy`` at once instead of writing into
+    it beside the first. The lock is ``flock`` on ``folder/.lock``, which the kernel drops
+    when the holder exits, however it dies, so a killed run never leaves a stale lock. The
+    file holds the holder's pid, for the message."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / ".lock"
+    with open(path, "a+") as f:
+        try:
+            fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            f.seek(0)
+            holder = f.read().strip() or "unknown"
+            raise FolderBusy(
+                f"{folder}: another process (pid {holder}) is writing to it; wait for it to end, "
+                "stop it, or use another folder"
+            ) from None
+        f.seek(0)
+        f.truncate()
+        f.write(f"{os.getpid()}\n")
+        f.flush()
+        try:
+            yield folder
+        finally:
+            fcntl.flock(f.fileno(), fcntl.LOCK_UN)

@@ -8,6 +8,8 @@ import json
 import sys
 from pathlib import Path
 
+from plantrl import atomic
+
 
 def _env_config(args: argparse.Namespace) -> dict:
     if getattr(args, "scenario", None):
@@ -501,7 +503,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return int(args.fn(args))
-    except (ValueError, FileNotFoundError) as exc:
+    except (ValueError, FileNotFoundError, atomic.FolderBusy) as exc:
         print(f"plantrl {args.command}: error: {exc}", file=sys.stderr)
         return 2
 

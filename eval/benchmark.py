@@ -86,33 +86,34 @@ def evaluate(
         pairs = pairs[:limit]
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    routes_path = out_dir / "routes.jsonl"
-    done = {(r["scenario"], r["seed"]): r for r in read_routes(routes_path)}
-    # rewrite the file without a torn tail before appending to it
-    atomic.write_text(routes_path, "".join(json.dumps(r) + "\n" for r in done.values()))
-    todo = [(driver_spec, s, seed) for s, seed in pairs if (s, seed) not in done]
-    with (
-        open(routes_path, "a") as f,
-        tqdm(
-            total=len(pairs), initial=len(pairs) - len(todo), desc=f"evaluate {driver_spec}", unit="route"
-        ) as bar,
-    ):
+    with atomic.hold(out_dir):
+        routes_path = out_dir / "routes.jsonl"
+        done = {(r["scenario"], r["seed"]): r for r in read_routes(routes_path)}
+        # rewrite the file without a torn tail before appending to it
+        atomic.write_text(routes_path, "".join(json.dumps(r) + "\n" for r in done.values()))
+        todo = [(driver_spec, s, seed) for s, seed in pairs if (s, seed) not in done]
+        with (
+            open(routes_path, "a") as f,
+            tqdm(
+                total=len(pairs), initial=len(pairs) - len(todo), desc=f"evaluate {driver_spec}", unit="route"
+            ) as bar,
+        ):
 
-        def record(r: dict[str, Any]) -> None:
-            done[(r["scenario"], r["seed"])] = r
-            f.write(json.dumps(r) + "\n")
-            f.flush()
-            os.fsync(f.fileno())
-            bar.update(1)
+            def record(r: dict[str, Any]) -> None:
+                done[(r["scenario"], r["seed"])] = r
+                f.write(json.dumps(r) + "\n")
+                f.flush()
+                os.fsync(f.fileno())
+                bar.update(1)
 
-        for r in run_jobs(_worker, todo, workers):
-            record(r)
-    results = [RouteResult.from_dict(done[p]) for p in pairs]
-    summary = summarise(results)
-    summary.update({"driver": driver_spec, "suite": suite, "split": split})
-    atomic.write_json(out_dir / "summary.json", summary)
-    atomic.write_text(out_dir / "results.md", results_table(summary))
-    return summary
+            for r in run_jobs(_worker, todo, workers):
+                record(r)
+        results = [RouteResult.from_dict(done[p]) for p in pairs]
+        summary = summarise(results)
+        summary.update({"driver": driver_spec, "suite": suite, "split": split})
+        atomic.write_json(out_dir / "summary.json", summary)
+        atomic.write_text(out_dir / "results.md", results_table(summary))
+        return summary
 
 
 def results_table(summary: dict[str, Any]) -> str:

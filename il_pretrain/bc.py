@@ -236,103 +236,108 @@ def train_bc(
     torch.set_num_threads(cfg.threads)
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
-    data_dirs = [Path(d) for d in (data_dir if isinstance(data_dir, list) else [data_dir])]
-    data_key = " ".join(map(str, data_dirs))
-    model_cfg = preset(cfg.preset, **(model_overrides or {}))
-    init_state = None
-    if init is not None:
-        init_model, _ = checkpoint.load(Path(init), expect=model_cfg)
-        init_state = init_model.state_dict()
-    raw = load_shards(data_dirs)
-    if model_cfg.map_token and MAP not in raw:
-        raise ValueError(
-            f"{data_key}: the model has the map token, but the dataset holds no map rasters; "
-            "collect it with plantrl collect --map-raster"
-        )
-    if not model_cfg.map_token:
-        raw.pop(MAP, None)  # a map-less model: 16 kB a sample not worth holding
-    data = to_tensors(raw)
-    train_idx, val_idx = split_by_route(
-        raw["scenario_id"] * 10_000_000 + raw["seed"], cfg.val_fraction, cfg.seed
-    )
-    steps_per_epoch = max(1, math.ceil(train_idx.size / cfg.batch_size))
-    torch.manual_seed(cfg.seed)
-    model = PlanT(model_cfg)
-    opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, betas=cfg.betas, weight_decay=cfg.weight_decay)
-    gen = torch.Generator().manual_seed(cfg.seed)
-    state_path, config_path = run_dir / "state.pt", run_dir / "config.json"
-    start_step = 0
-    if state_path.exists() and config_path.exists():
-        resolved = json.loads(config_path.read_text())
-        if resolved["model"] != dataclasses.asdict(model_cfg) or resolved["data"] != data_key:
+    with atomic.hold(run_dir):
+        data_dirs = [Path(d) for d in (data_dir if isinstance(data_dir, list) else [data_dir])]
+        data_key = " ".join(map(str, data_dirs))
+        model_cfg = preset(cfg.preset, **(model_overrides or {}))
+        init_state = None
+        if init is not None:
+            init_model, _ = checkpoint.load(Path(init), expect=model_cfg)
+            init_state = init_model.state_dict()
+        raw = load_shards(data_dirs)
+        if model_cfg.map_token and MAP not in raw:
             raise ValueError(
-                f"{run_dir}: a run with another model config or dataset is there; use a new --out"
+                f"{data_key}: the model has the map token, but the dataset holds no map rasters; "
+                "collect it with plantrl collect --map-raster"
             )
-        total = int(resolved.get("steps", int(resolved["epochs"]) * steps_per_epoch))
-        state = torch.load(state_path, map_location="cpu", weights_only=False)
-        model.load_state_dict(state["model"])
-        opt.load_state_dict(state["optimizer"])
-        gen.set_state(state["generator"])
-        torch.set_rng_state(state["torch_rng"])
-        start_step = int(state["step"])
-    else:
-        if cfg.steps is not None:
-            total = cfg.steps
-        elif cfg.epochs is not None:
-            total = cfg.epochs * steps_per_epoch
-        else:
-            total = _steps_for_budget(model, opt, data, train_idx, cfg, steps_per_epoch, gen)
-        resolved = {
-            "bc": dataclasses.asdict(cfg),
-            "model": dataclasses.asdict(model_cfg),
-            "data": data_key,
-            "init": str(init) if init is not None else None,
-            "epochs": round(total / steps_per_epoch, 3),
-            "steps": total,
-            "train_samples": int(train_idx.size),
-            "val_samples": int(val_idx.size),
-        }
-        atomic.write_json(config_path, resolved)
-        torch.manual_seed(cfg.seed)  # the timing probe must not change the curve
+        if not model_cfg.map_token:
+            raw.pop(MAP, None)  # a map-less model: 16 kB a sample not worth holding
+        data = to_tensors(raw)
+        train_idx, val_idx = split_by_route(
+            raw["scenario_id"] * 10_000_000 + raw["seed"], cfg.val_fraction, cfg.seed
+        )
+        steps_per_epoch = max(1, math.ceil(train_idx.size / cfg.batch_size))
+        torch.manual_seed(cfg.seed)
         model = PlanT(model_cfg)
-        if init_state is not None:
-            model.load_state_dict(init_state)
         opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, betas=cfg.betas, weight_decay=cfg.weight_decay)
         gen = torch.Generator().manual_seed(cfg.seed)
-    drop_at = total - max(1, total // 30)
-    writer = SummaryWriter(str(run_dir / "tb"), purge_step=start_step)
-    val: dict[str, float] = {}
-    with tqdm(total=total, initial=start_step, desc="train-bc", unit="step") as bar:
-        t0, seen = time.perf_counter(), 0
-        for step in range(start_step, total):
-            epoch, k = divmod(step, steps_per_epoch)
-            if k == 0:
-                perm = torch.randperm(train_idx.size, generator=gen)
-            lr = cfg.lr * (0.1 if step >= drop_at else 1.0)
-            for group in opt.param_groups:
-                group["lr"] = lr
-            idx = torch.from_numpy(train_idx)[perm[k * cfg.batch_size : (k + 1) * cfg.batch_size]]
-            terms = _train_step(model, opt, data, idx, cfg, gen)
-            seen += idx.numel()
-            bar.update(1)
-            if step % log_every == 0:
-                for name, value in terms.items():
-                    writer.add_scalar(f"bc/{name}", value.item(), step)
-                writer.add_scalar("bc/lr", lr, step)
-                writer.add_scalar("bc/samples_per_s", seen / max(time.perf_counter() - t0, 1e-9), step)
-                bar.set_postfix(loss=f"{float(terms['loss']):.3f}")
-            if k == steps_per_epoch - 1 or step == total - 1:  # end of an epoch or of the run: validate, save
-                val = evaluate_offline(model, data, val_idx, cfg)
-                for name, mean in val.items():
-                    writer.add_scalar(f"bc/val_{name}", mean, step)
-                checkpoint.save(
-                    run_dir / "model.pt", model, {"epoch": epoch + 1, "step": step + 1, "val": val}
+        state_path, config_path = run_dir / "state.pt", run_dir / "config.json"
+        start_step = 0
+        if state_path.exists() and config_path.exists():
+            resolved = json.loads(config_path.read_text())
+            if resolved["model"] != dataclasses.asdict(model_cfg) or resolved["data"] != data_key:
+                raise ValueError(
+                    f"{run_dir}: a run with another model config or dataset is there; use a new --out"
                 )
-                _save_state(state_path, model, opt, gen, step + 1)
-    writer.close()
-    if not val:
-        val = evaluate_offline(model, data, val_idx, cfg)
-    return {"epochs": round(total / steps_per_epoch, 3), "steps": total, **val}
+            total = int(resolved.get("steps", int(resolved["epochs"]) * steps_per_epoch))
+            state = torch.load(state_path, map_location="cpu", weights_only=False)
+            model.load_state_dict(state["model"])
+            opt.load_state_dict(state["optimizer"])
+            gen.set_state(state["generator"])
+            torch.set_rng_state(state["torch_rng"])
+            start_step = int(state["step"])
+        else:
+            if cfg.steps is not None:
+                total = cfg.steps
+            elif cfg.epochs is not None:
+                total = cfg.epochs * steps_per_epoch
+            else:
+                total = _steps_for_budget(model, opt, data, train_idx, cfg, steps_per_epoch, gen)
+            resolved = {
+                "bc": dataclasses.asdict(cfg),
+                "model": dataclasses.asdict(model_cfg),
+                "data": data_key,
+                "init": str(init) if init is not None else None,
+                "epochs": round(total / steps_per_epoch, 3),
+                "steps": total,
+                "train_samples": int(train_idx.size),
+                "val_samples": int(val_idx.size),
+            }
+            atomic.write_json(config_path, resolved)
+            torch.manual_seed(cfg.seed)  # the timing probe must not change the curve
+            model = PlanT(model_cfg)
+            if init_state is not None:
+                model.load_state_dict(init_state)
+            opt = torch.optim.AdamW(
+                model.parameters(), lr=cfg.lr, betas=cfg.betas, weight_decay=cfg.weight_decay
+            )
+            gen = torch.Generator().manual_seed(cfg.seed)
+        drop_at = total - max(1, total // 30)
+        writer = SummaryWriter(str(run_dir / "tb"), purge_step=start_step)
+        val: dict[str, float] = {}
+        with tqdm(total=total, initial=start_step, desc="train-bc", unit="step") as bar:
+            t0, seen = time.perf_counter(), 0
+            for step in range(start_step, total):
+                epoch, k = divmod(step, steps_per_epoch)
+                if k == 0:
+                    perm = torch.randperm(train_idx.size, generator=gen)
+                lr = cfg.lr * (0.1 if step >= drop_at else 1.0)
+                for group in opt.param_groups:
+                    group["lr"] = lr
+                idx = torch.from_numpy(train_idx)[perm[k * cfg.batch_size : (k + 1) * cfg.batch_size]]
+                terms = _train_step(model, opt, data, idx, cfg, gen)
+                seen += idx.numel()
+                bar.update(1)
+                if step % log_every == 0:
+                    for name, value in terms.items():
+                        writer.add_scalar(f"bc/{name}", value.item(), step)
+                    writer.add_scalar("bc/lr", lr, step)
+                    writer.add_scalar("bc/samples_per_s", seen / max(time.perf_counter() - t0, 1e-9), step)
+                    bar.set_postfix(loss=f"{float(terms['loss']):.3f}")
+                if (
+                    k == steps_per_epoch - 1 or step == total - 1
+                ):  # end of an epoch or of the run: validate, save
+                    val = evaluate_offline(model, data, val_idx, cfg)
+                    for name, mean in val.items():
+                        writer.add_scalar(f"bc/val_{name}", mean, step)
+                    checkpoint.save(
+                        run_dir / "model.pt", model, {"epoch": epoch + 1, "step": step + 1, "val": val}
+                    )
+                    _save_state(state_path, model, opt, gen, step + 1)
+        writer.close()
+        if not val:
+            val = evaluate_offline(model, data, val_idx, cfg)
+        return {"epochs": round(total / steps_per_epoch, 3), "steps": total, **val}
 
 
 def _train_step(

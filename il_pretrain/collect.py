@@ -228,48 +228,51 @@ def collect(
     if limit is not None:
         pairs = pairs[:limit]
     out_dir = Path(out_dir)
-    (out_dir / "shards").mkdir(parents=True, exist_ok=True)
-    for tmp in (out_dir / "shards").glob(".*.tmp"):
-        tmp.unlink()  # left by a kill mid-write
-    index = read_index(out_dir)
-    done = {r.get("learner") for r in index["routes"].values()}
-    if done and done != {learner_key}:
-        raise ValueError(f"{out_dir}: holds routes driven by {sorted(map(str, done))}; use a new --out")
-    rasters = {bool(r.get("map_raster", False)) for r in index["routes"].values()}
-    if rasters and rasters != {map_raster}:
-        have = "with" if rasters == {True} else "without"
-        raise ValueError(f"{out_dir}: holds routes recorded {have} map rasters; use a new --out")
-    todo = [
-        (s, seed, learner_key, map_raster) for s, seed in pairs if shard_name(s, seed) not in index["routes"]
-    ]
-    start = time.perf_counter()
-    new_samples = 0
-    with tqdm(total=len(pairs), initial=len(pairs) - len(todo), desc="collect", unit="route") as bar:
+    with atomic.hold(out_dir):
+        (out_dir / "shards").mkdir(parents=True, exist_ok=True)
+        for tmp in (out_dir / "shards").glob(".*.tmp"):
+            tmp.unlink()  # left by a kill mid-write
+        index = read_index(out_dir)
+        done = {r.get("learner") for r in index["routes"].values()}
+        if done and done != {learner_key}:
+            raise ValueError(f"{out_dir}: holds routes driven by {sorted(map(str, done))}; use a new --out")
+        rasters = {bool(r.get("map_raster", False)) for r in index["routes"].values()}
+        if rasters and rasters != {map_raster}:
+            have = "with" if rasters == {True} else "without"
+            raise ValueError(f"{out_dir}: holds routes recorded {have} map rasters; use a new --out")
+        todo = [
+            (s, seed, learner_key, map_raster)
+            for s, seed in pairs
+            if shard_name(s, seed) not in index["routes"]
+        ]
+        start = time.perf_counter()
+        new_samples = 0
+        with tqdm(total=len(pairs), initial=len(pairs) - len(todo), desc="collect", unit="route") as bar:
 
-        def record(out: dict[str, Any]) -> None:
-            nonlocal new_samples
-            s = out["summary"]
-            name = shard_name(s["scenario"], s["seed"])
-            if out["arrays"]:
-                atomic.write_bytes(out_dir / "shards" / name, _npz_bytes(out["arrays"], s))
-            index["routes"][name] = s
-            atomic.write_json(out_dir / "index.json", index)
-            new_samples += s["samples"]
-            bar.update(1)
-            bar.set_postfix(samples=sum(r["samples"] for r in index["routes"].values()))
+            def record(out: dict[str, Any]) -> None:
+                nonlocal new_samples
+                s = out["summary"]
+                name = shard_name(s["scenario"], s["seed"])
+                if out["arrays"]:
+                    atomic.write_bytes(out_dir / "shards" / name, _npz_bytes(out["arrays"], s))
+                index["routes"][name] = s
+                atomic.write_json(out_dir / "index.json", index)
+                new_samples += s["samples"]
+                bar.update(1)
+                bar.set_postfix(samples=sum(r["samples"] for r in index["routes"].values()))
 
-        for out in run_jobs(_worker, todo, workers):
-            record(out)
-    elapsed = time.perf_counter() - start
-    routes = index["routes"].values()
-    return {
-        "routes": len(index["routes"]),
-        "kept_routes": sum(1 for r in routes if r["samples"]),
-        "samples": sum(r["samples"] for r in routes),
-        "new_samples": new_samples,
-        "seconds": elapsed,
-        "samples_per_s": new_samples / elapsed if elapsed > 0 else 0.0,
-    }
+            for out in run_jobs(_worker, todo, workers):
+                record(out)
+        elapsed = time.perf_counter() - start
+        routes = index["routes"].values()
+        return {
+            "routes": len(index["routes"]),
+            "kept_routes": sum(1 for r in routes if r["samples"]),
+            "samples": sum(r["samples"] for r in routes),
+            "new_samples": new_samples,
+            "seconds": elapsed,
+            "samples_per_s": new_samples / elapsed if elapsed > 0 else 0.0,
+        }
 
 
 def read_shard(path: Path) -> dict[str, np.ndarray]:

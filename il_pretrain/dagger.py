@@ -74,50 +74,51 @@ def train_dagger(
     model_overrides: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     run_dir = Path(run_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    log_path = run_dir / "dagger.json"
-    log: dict[str, Any] = {"dagger": dataclasses.asdict(cfg), "bc": dataclasses.asdict(bc), "stages": []}
-    # seconds that earlier sessions spent on the stages they finished: a resume adds to them
-    earlier = json.loads(log_path.read_text())["stages"] if log_path.exists() else []
-    spent = {(s["round"], key): s[key] for s in earlier for key in ("collect_s", "train_s") if key in s}
-    datasets = [Path(expert_data)]
-    # a map-token model reads rasters, so its rounds record them as its expert data does
-    map_raster = preset(bc.preset, **(model_overrides or {})).map_token
-    for k, budget in enumerate(cfg.stage_budgets()):
-        stage: dict[str, Any] = {"round": k, "budget_min": budget}
-        init = None
-        if k > 0:
-            learner = run_dir / f"round_{k - 1}" / "model.pt"
-            data_dir = run_dir / f"data_round_{k}"
-            print(f"[dagger] round {k}: {learner} drives, the expert labels -> {data_dir}", flush=True)
+    with atomic.hold(run_dir):
+        run_dir.mkdir(parents=True, exist_ok=True)
+        log_path = run_dir / "dagger.json"
+        log: dict[str, Any] = {"dagger": dataclasses.asdict(cfg), "bc": dataclasses.asdict(bc), "stages": []}
+        # seconds that earlier sessions spent on the stages they finished: a resume adds to them
+        earlier = json.loads(log_path.read_text())["stages"] if log_path.exists() else []
+        spent = {(s["round"], key): s[key] for s in earlier for key in ("collect_s", "train_s") if key in s}
+        datasets = [Path(expert_data)]
+        # a map-token model reads rasters, so its rounds record them as its expert data does
+        map_raster = preset(bc.preset, **(model_overrides or {})).map_token
+        for k, budget in enumerate(cfg.stage_budgets()):
+            stage: dict[str, Any] = {"round": k, "budget_min": budget}
+            init = None
+            if k > 0:
+                learner = run_dir / f"round_{k - 1}" / "model.pt"
+                data_dir = run_dir / f"data_round_{k}"
+                print(f"[dagger] round {k}: {learner} drives, the expert labels -> {data_dir}", flush=True)
+                t0 = time.perf_counter()
+                stage["collect"] = collect(
+                    cfg.suite,
+                    cfg.split,
+                    data_dir,
+                    workers=cfg.workers,
+                    limit=cfg.routes,
+                    learner=learner,
+                    map_raster=map_raster,
+                )
+                stage["collect_s"] = spent.get((k, "collect_s"), 0.0) + time.perf_counter() - t0
+                datasets.append(data_dir)
+                init = learner
+            print(f"[dagger] round {k}: train-bc on {len(datasets)} dataset(s), {budget:.1f} min", flush=True)
             t0 = time.perf_counter()
-            stage["collect"] = collect(
-                cfg.suite,
-                cfg.split,
-                data_dir,
-                workers=cfg.workers,
-                limit=cfg.routes,
-                learner=learner,
-                map_raster=map_raster,
+            stage["train"] = train_bc(
+                list(datasets),
+                run_dir / f"round_{k}",
+                dataclasses.replace(
+                    bc, budget_min=budget, epochs=None, steps=cfg.stage_steps[k] if cfg.stage_steps else None
+                ),
+                model_overrides=model_overrides,
+                init=init,
             )
-            stage["collect_s"] = spent.get((k, "collect_s"), 0.0) + time.perf_counter() - t0
-            datasets.append(data_dir)
-            init = learner
-        print(f"[dagger] round {k}: train-bc on {len(datasets)} dataset(s), {budget:.1f} min", flush=True)
-        t0 = time.perf_counter()
-        stage["train"] = train_bc(
-            list(datasets),
-            run_dir / f"round_{k}",
-            dataclasses.replace(
-                bc, budget_min=budget, epochs=None, steps=cfg.stage_steps[k] if cfg.stage_steps else None
-            ),
-            model_overrides=model_overrides,
-            init=init,
-        )
-        # a stage killed before it finished loses the time of that try
-        stage["train_s"] = spent.get((k, "train_s"), 0.0) + time.perf_counter() - t0
-        log["stages"].append(stage)
-        atomic.write_json(log_path, log)
-    final = run_dir / f"round_{len(cfg.stage_budgets()) - 1}" / "model.pt"
-    atomic.write_bytes(run_dir / "model.pt", final.read_bytes())
-    return log
+            # a stage killed before it finished loses the time of that try
+            stage["train_s"] = spent.get((k, "train_s"), 0.0) + time.perf_counter() - t0
+            log["stages"].append(stage)
+            atomic.write_json(log_path, log)
+        final = run_dir / f"round_{len(cfg.stage_budgets()) - 1}" / "model.pt"
+        atomic.write_bytes(run_dir / "model.pt", final.read_bytes())
+        return log

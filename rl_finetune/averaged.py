@@ -18,6 +18,7 @@ resumes each run where it stopped and writes the mean when all are done.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import multiprocessing
 import time
@@ -49,49 +50,101 @@ def finetune_averaged(
     Returns the summary: the runs' budget, wall time, throughput of all runs together, the
     mean's drift from BC and each run's own summary."""
     out = Path(out)
-    ckpt = start_run_folder(init, out, cfg)
-    context = multiprocessing.get_context("spawn")  # no forked torch threads or open pipes
-    start = time.perf_counter()
-    runs = []
-    for position, seed in enumerate(cfg.seeds):
-        process = context.Process(
-            target=_train_member,
-            args=(str(ckpt), str(member_folder(out, seed)), cfg.member(seed), position, progress_bar),
-            name=f"finetune-seed-{seed}",
-        )
-        process.start()
-        runs.append((seed, process))
-    try:
-        for _, process in runs:
-            process.join()
-    finally:  # interrupted: stop the others too; each resumes from its last finished iteration
-        for _, process in runs:
-            if process.is_alive():
-                process.terminate()
+    with atomic.hold(out):
+        ckpt = start_run_folder(init, out, cfg)
+        context = multiprocessing.get_context("spawn")  # no forked torch threads or open pipes
+        start = time.perf_counter()
+        runs = []
+        for position, seed in enumerate(cfg.seeds):
+            process = context.Process(
+                target=_train_member,
+                args=(str(ckpt), str(member_folder(out, seed)), cfg.member(seed), position, progress_bar),
+                name=f"finetune-seed-{seed}",
+            )
+            process.start()
+            runs.append((seed, process))
+        try:
+            for _, process in runs:
                 process.join()
-    failed = [seed for seed, process in runs if process.exitcode != 0]
-    if failed:
-        raise RunsFailed(
-            f"{out}: the runs with seeds {failed} failed (their errors are above); "
-            "the same command again resumes every run where it stopped"
+        finally:  # interrupted: stop the others too; each resumes from its last finished iteration
+            for _, process in runs:
+                if process.is_alive():
+                    process.terminate()
+                    process.join()
+        failed = [seed for seed, process in runs if process.exitcode != 0]
+        if failed:
+            raise RunsFailed(
+                f"{out}: the runs with seeds {failed} failed (their errors are above); "
+                "the same command again resumes every run where it stopped"
+            )
+        elapsed = time.perf_counter() - start
+        members = {s: json.loads((member_folder(out, s) / "finetune.json").read_text()) for s in cfg.seeds}
+        if cfg.soup == "greedy":
+            soup = greedy_soup(out, cfg)
+            kept = soup["kept"]
+        else:
+            soup, kept = {"soup": "uniform"}, list(cfg.seeds)
+        mean = checkpoint.save_average(out / "model.pt", [member_folder(out, s) / "model.pt" for s in kept])
+        drift = weight_drift(mean, checkpoint.load(ckpt)[0])
+        atomic.write_json(out / "param_drift.json", drift)
+        first = members[cfg.seeds[0]]
+        summary = {
+            "runs": len(cfg.seeds),
+            "seeds": list(cfg.seeds),
+            "decisions": int(first["decisions"]),  # per run
+            "iterations": int(first["iterations"]),
+            "seconds": elapsed,
+            # all runs together, over the time they ran side by side
+            "decisions_per_s": sum(m["decisions_per_s"] for m in members.values()),
+            "soup": soup,
+            "param_drift": drift,
+            "members": {
+                str(s): {k: v for k, v in m.items() if k != "param_drift"} for s, m in members.items()
+            },
+        }
+        atomic.write_json(out / "finetune.json", summary)
+        return summary
+
+
+def greedy_soup(out: Path, cfg: FinetuneConfig) -> dict[str, Any]:
+    """The greedy soup of Wortsman et al. (2022) over the finished runs in ``out``: each run
+    scored closed-loop on all routes of ``cfg.eval_split``, then, best first, a run joins the
+    weight mean if the mean with it scores at least the DS of the mean without it. Returns
+    the seeds kept and every score; the evaluations and candidate means stay in
+    ``out/soup/``, where a killed evaluation resumes."""
+    from plantrl.eval.benchmark import evaluate
+
+    folder = out / "soup"
+
+    def score(name: str, model: Path) -> float:
+        # the folder is named by the weights too: an evaluation resumes only for the same model
+        # (a run resumed with more decisions has another)
+        digest = hashlib.sha256(model.read_bytes()).hexdigest()[:12]
+        result = evaluate(
+            f"ppo:{model}", cfg.suite, cfg.eval_split, folder / f"{name}_{digest}", cfg.eval_workers
         )
-    elapsed = time.perf_counter() - start
-    members = {s: json.loads((member_folder(out, s) / "finetune.json").read_text()) for s in cfg.seeds}
-    sources = [member_folder(out, seed) / "model.pt" for seed in cfg.seeds]
-    mean = checkpoint.save_average(out / "model.pt", sources)
-    drift = weight_drift(mean, checkpoint.load(ckpt)[0])
-    atomic.write_json(out / "param_drift.json", drift)
-    first = members[cfg.seeds[0]]
+        return float(result["ds"])
+
+    runs = {seed: score(f"seed_{seed}", member_folder(out, seed) / "model.pt") for seed in cfg.seeds}
+    order = sorted(cfg.seeds, key=lambda seed: -runs[seed])  # stable: ties keep the seeds' order
+    kept, best = [order[0]], runs[order[0]]
+    steps = []
+    for seed in order[1:]:
+        candidate = [*kept, seed]
+        name = "mean_" + "_".join(map(str, candidate))
+        path = folder / f"{name}.pt"
+        checkpoint.save_average(path, [member_folder(out, s) / "model.pt" for s in candidate])
+        ds = score(name, path)
+        steps.append({"seeds": candidate, "ds": ds, "kept": ds >= best})
+        if ds >= best:
+            kept, best = candidate, ds
     summary = {
-        "runs": len(cfg.seeds),
-        "seeds": list(cfg.seeds),
-        "decisions": int(first["decisions"]),  # per run
-        "iterations": int(first["iterations"]),
-        "seconds": elapsed,
-        # all runs together, over the time they ran side by side
-        "decisions_per_s": sum(m["decisions_per_s"] for m in members.values()),
-        "param_drift": drift,
-        "members": {str(s): {k: v for k, v in m.items() if k != "param_drift"} for s, m in members.items()},
+        "soup": "greedy",
+        "split": cfg.eval_split,
+        "runs": {str(seed): ds for seed, ds in runs.items()},
+        "steps": steps,
+        "kept": kept,
+        "ds": best,
     }
-    atomic.write_json(out / "finetune.json", summary)
+    atomic.write_json(folder / "soup.json", summary)
     return summary

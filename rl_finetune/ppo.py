@@ -55,6 +55,8 @@ from plantrl.policies.sb3_policy import CRITIC_TOKENS, SAMPLERS, PlanTPolicy, pa
 from plantrl.rl_finetune.rewards import TERMS, RewardConfig
 from plantrl.rl_finetune.suite_env import make_env
 
+SOUPS = ("greedy", "uniform")
+
 
 @dataclass(frozen=True)
 class FinetuneConfig:
@@ -135,6 +137,16 @@ class FinetuneConfig:
     # weights"). Three runs at once take 49 to 53 min on 2 cores otherwise idle. One seed:
     # a single run written into ``out`` itself (the layout of every run before).
     seeds: tuple[int, ...] = (10, 11, 12)
+    # How several runs make ``model.pt`` (rl_finetune/averaged.py). "greedy" (Wortsman et al.,
+    # 2022): every run scored closed-loop on all routes of ``eval_split``, then, best first,
+    # a run joins the weight mean if the mean with it scores at least the DS without it.
+    # "uniform": the mean of all runs (the default from eb87891 to this field). Why greedy:
+    # over three starting models the 66 validation routes ranked the runs as the test split
+    # did, and the uniform mean of the seed-2 model missed the collision bar (59 % of IL's)
+    # through its one run that learned the crash stop late (docs/ppo.md, "The greedy soup").
+    # Costs three to five evaluations of the validation split, about 4 min on 2 cores.
+    # May change on a finished folder: the same command with another soup remakes model.pt.
+    soup: str = "greedy"
     reward: RewardConfig = dataclasses.field(default_factory=RewardConfig)
 
     def __post_init__(self) -> None:
@@ -142,6 +154,8 @@ class FinetuneConfig:
         object.__setattr__(self, "seeds", seeds)  # a list from JSON or --set, kept hashable
         if not seeds or len(set(seeds)) != len(seeds) or not all(isinstance(s, int) for s in seeds):
             raise ValueError(f"FinetuneConfig.seeds must be distinct integers, at least one, got {seeds!r}")
+        if self.soup not in SOUPS:
+            raise ValueError(f"FinetuneConfig.soup must be one of {SOUPS}, got {self.soup!r}")
         if self.vec_env not in ("subproc", "dummy"):
             raise ValueError(f"FinetuneConfig.vec_env must be 'subproc' or 'dummy', got {self.vec_env!r}")
         for name in ("total_decisions", "n_envs", "n_steps", "batch_size", "n_epochs"):
@@ -470,7 +484,8 @@ def finetune(init: Path, out: Path, cfg: FinetuneConfig, progress_bar: bool = Tr
 def start_run_folder(init: Path, out: Path, cfg: FinetuneConfig) -> Path:
     """Checks ``init`` and a config already in ``out``, writes ``out/config.json``; returns
     the resolved checkpoint. A resumed run may be given a longer budget; anything else must
-    match (a config.json written before ``seeds`` existed reads as its one seed)."""
+    match (a config.json written before ``seeds`` existed reads as its one seed); the soup of
+    several runs may change too (``averaged.py`` remakes ``model.pt`` from the same runs)."""
     out.mkdir(parents=True, exist_ok=True)
     ckpt = checkpoint.resolve(init)
     if checkpoint.load(ckpt)[0].cfg.map_token:
@@ -485,8 +500,9 @@ def start_run_folder(init: Path, out: Path, cfg: FinetuneConfig) -> Path:
         saved_cfg, mine = dict(saved.get("finetune", {})), dict(resolved["finetune"])
         if "seed" in saved_cfg:
             saved_cfg["seeds"] = [saved_cfg.pop("seed")]
-        for d in (saved_cfg, mine):
+        for d in (saved_cfg, mine):  # what may change on a resume: more decisions, another soup
             d.pop("total_decisions", None)
+            d.pop("soup", None)
         if (saved.get("init"), saved_cfg) != (resolved["init"], mine):
             raise ValueError(f"{out}: a run with another config or init is there; use a new --out")
     atomic.write_json(config_path, resolved)
@@ -499,71 +515,79 @@ def finetune_run(
     """Run (or resume) one PPO run (``cfg`` with one seed) into ``out``; returns its summary."""
     torch.set_num_threads(cfg.torch_threads)
     out = Path(out)
-    ckpt = start_run_folder(init, out, cfg)
-    zip_path = out / "ppo.zip"
-    venv = make_vec_env(cfg)
-    try:
-        if zip_path.exists():
-            model = RegularisedPPO.load(zip_path, env=venv, device="cpu")
-        else:
-            model = RegularisedPPO(
-                PlanTPolicy,
-                venv,
-                learning_rate=lambda progress: cfg.lr * progress,
-                n_steps=cfg.n_steps,
-                batch_size=cfg.batch_size,
-                n_epochs=cfg.n_epochs,
-                gamma=cfg.gamma,
-                gae_lambda=cfg.gae_lambda,
-                clip_range=cfg.clip_range,
-                ent_coef=cfg.ent_coef,
-                vf_coef=cfg.vf_coef,
-                max_grad_norm=cfg.max_grad_norm,
-                target_kl=cfg.target_kl,
-                tensorboard_log=str(out / "tb"),
-                policy_kwargs=cfg.policy_kwargs(ckpt),
-                critic_warmup_iters=cfg.critic_warmup_iters,
-                bc_coef=cfg.bc_coef,
-                bc_decay_iters=cfg.resolved_bc_decay_iters,
-                critic_lr_scale=cfg.critic_lr_scale,
-                crash_lr_scale=cfg.crash_lr / cfg.lr,
-                hold_crash_lr=cfg.hold_crash_lr,
-                crash_baseline=cfg.crash_baseline,
-                seed=cfg.seed,
-                device="cpu",
-                verbose=0,
+    with atomic.hold(out):
+        ckpt = start_run_folder(init, out, cfg)
+        done = out / "finetune.json"
+        if done.exists() and (out / "model.pt").exists():
+            summary = json.loads(done.read_text())
+            if summary["decisions"] >= cfg.total_decisions:  # finished: keep its record (its timing)
+                return summary
+        zip_path = out / "ppo.zip"
+        venv = make_vec_env(cfg)
+        try:
+            if zip_path.exists():
+                model = RegularisedPPO.load(zip_path, env=venv, device="cpu")
+            else:
+                model = RegularisedPPO(
+                    PlanTPolicy,
+                    venv,
+                    learning_rate=lambda progress: cfg.lr * progress,
+                    n_steps=cfg.n_steps,
+                    batch_size=cfg.batch_size,
+                    n_epochs=cfg.n_epochs,
+                    gamma=cfg.gamma,
+                    gae_lambda=cfg.gae_lambda,
+                    clip_range=cfg.clip_range,
+                    ent_coef=cfg.ent_coef,
+                    vf_coef=cfg.vf_coef,
+                    max_grad_norm=cfg.max_grad_norm,
+                    target_kl=cfg.target_kl,
+                    tensorboard_log=str(out / "tb"),
+                    policy_kwargs=cfg.policy_kwargs(ckpt),
+                    critic_warmup_iters=cfg.critic_warmup_iters,
+                    bc_coef=cfg.bc_coef,
+                    bc_decay_iters=cfg.resolved_bc_decay_iters,
+                    critic_lr_scale=cfg.critic_lr_scale,
+                    crash_lr_scale=cfg.crash_lr / cfg.lr,
+                    hold_crash_lr=cfg.hold_crash_lr,
+                    crash_baseline=cfg.crash_baseline,
+                    seed=cfg.seed,
+                    device="cpu",
+                    verbose=0,
+                )
+                model.policy_kwargs["bc_state"] = None  # the weights live in the policy; not twice in ppo.zip
+            remaining = cfg.total_decisions - model.num_timesteps
+            start = time.perf_counter()
+            start_decisions = model.num_timesteps
+            if remaining > 0:
+                callbacks = [RewardTermLogger(), SaveAndEvaluate(out, cfg), _SaveZip(zip_path)]
+                if progress_bar:
+                    callbacks.append(
+                        _Progress(cfg.total_decisions, model.num_timesteps, cfg.seed, bar_position)
+                    )
+                model.learn(
+                    remaining, callback=CallbackList(callbacks), reset_num_timesteps=False, tb_log_name="ppo"
+                )
+            elapsed = time.perf_counter() - start
+            save_zip(model, zip_path)
+            export(
+                model.policy,
+                out / "model.pt",
+                {"iteration": model.iterations_trained, "decisions": model.num_timesteps},
             )
-            model.policy_kwargs["bc_state"] = None  # the weights live in the policy; not twice in ppo.zip
-        remaining = cfg.total_decisions - model.num_timesteps
-        start = time.perf_counter()
-        start_decisions = model.num_timesteps
-        if remaining > 0:
-            callbacks = [RewardTermLogger(), SaveAndEvaluate(out, cfg), _SaveZip(zip_path)]
-            if progress_bar:
-                callbacks.append(_Progress(cfg.total_decisions, model.num_timesteps, cfg.seed, bar_position))
-            model.learn(
-                remaining, callback=CallbackList(callbacks), reset_num_timesteps=False, tb_log_name="ppo"
-            )
-        elapsed = time.perf_counter() - start
-        save_zip(model, zip_path)
-        export(
-            model.policy,
-            out / "model.pt",
-            {"iteration": model.iterations_trained, "decisions": model.num_timesteps},
-        )
-        drift = parameter_drift(model.policy)
-        atomic.write_json(out / "param_drift.json", drift)
-        summary = {
-            "decisions": int(model.num_timesteps),
-            "iterations": int(model.iterations_trained),
-            "seconds": elapsed,
-            "decisions_per_s": (model.num_timesteps - start_decisions) / max(elapsed, 1e-9),
-            "param_drift": drift,
-        }
-        atomic.write_json(out / "finetune.json", summary)
-        return summary
-    finally:
-        venv.close()
+            drift = parameter_drift(model.policy)
+            atomic.write_json(out / "param_drift.json", drift)
+            summary = {
+                "decisions": int(model.num_timesteps),
+                "iterations": int(model.iterations_trained),
+                "seconds": elapsed,
+                "decisions_per_s": (model.num_timesteps - start_decisions) / max(elapsed, 1e-9),
+                "param_drift": drift,
+            }
+            atomic.write_json(out / "finetune.json", summary)
+            return summary
+        finally:
+            venv.close()
 
 
 class _Progress(BaseCallback):

@@ -1,4 +1,5 @@
-"""Several PPO runs at once and the mean of their weights; the ``seeds`` config."""
+"""Several PPO runs at once and the mean of their weights (uniform or the greedy soup); the
+``seeds`` config."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import pytest
 import torch
 
 from plantrl.policies import checkpoint
-from plantrl.rl_finetune.averaged import RunsFailed, member_folder
+from plantrl.rl_finetune.averaged import RunsFailed, greedy_soup, member_folder
 from plantrl.rl_finetune.ppo import FinetuneConfig, finetune, start_run_folder
 
 # three iterations per run: the first is the critic warm-up, the second moves the actor, the
@@ -25,6 +26,7 @@ TWO_RUNS = dict(
     critic_warmup_iters=1,
     torch_threads=1,
     seeds=(0, 1),
+    soup="uniform",
 )
 
 
@@ -33,7 +35,7 @@ def _weights(path: Path) -> dict[str, torch.Tensor]:
 
 
 def test_two_seeds_train_two_runs_and_export_the_mean_of_their_weights(
-    tiny_plant_run: Path, tmp_path: Path
+    tiny_plant_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     out = tmp_path / "ppo"
     summary = finetune(tiny_plant_run, out, FinetuneConfig(**TWO_RUNS), progress_bar=False)
@@ -56,6 +58,21 @@ def test_two_seeds_train_two_runs_and_export_the_mean_of_their_weights(
     assert all(torch.equal(_weights(out / "model.pt")[k], mean[k]) for k in mean)  # done runs stay done
     with pytest.raises(ValueError, match="another config"):
         finetune(tiny_plant_run, out, FinetuneConfig(**{**TWO_RUNS, "seeds": (0, 2)}), progress_bar=False)
+    # the same finished runs with the greedy soup: run 1 scores best and the mean lower, so
+    # model.pt becomes run 1's weights
+    import plantrl.eval.benchmark
+
+    table = {"seed_0": 70.0, "seed_1": 80.0, "mean_1_0": 75.0}
+    monkeypatch.setattr(
+        plantrl.eval.benchmark,
+        "evaluate",
+        lambda d, su, sp, o, w=2, li=None: {"ds": table[o.name.rsplit("_", 1)[0]]},
+    )
+    greedy = finetune(
+        tiny_plant_run, out, FinetuneConfig(**{**TWO_RUNS, "soup": "greedy"}), progress_bar=False
+    )
+    assert greedy["soup"]["kept"] == [1]
+    assert all(torch.equal(_weights(out / "model.pt")[k], b[k]) for k in b)
 
 
 def test_a_failed_run_is_named_and_writes_no_mean(tiny_plant_run: Path, tmp_path: Path) -> None:
@@ -91,3 +108,54 @@ def test_seeds_are_distinct_integers_and_a_config_from_before_them_reads_as_one_
     start_run_folder(tiny_plant_run, run, FinetuneConfig(seeds=(2,)))
     with pytest.raises(ValueError, match="another config"):
         start_run_folder(tiny_plant_run, run, FinetuneConfig(seeds=(3,)))
+
+
+def _fake_runs(init: Path, out: Path, seeds: tuple[int, ...]) -> None:
+    """Finished runs without training: the init model with each seed's weights nudged."""
+    for seed in seeds:
+        model = checkpoint.load(checkpoint.resolve(init))[0]
+        with torch.no_grad():
+            for p in model.parameters():
+                p.add_(0.01 * seed)
+        checkpoint.save(member_folder(out, seed) / "model.pt", model)
+
+
+def test_the_greedy_soup_adds_runs_best_first_while_validation_ds_does_not_fall(
+    tiny_plant_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import plantrl.eval.benchmark
+
+    out = tmp_path / "ppo"
+    _fake_runs(tiny_plant_run, out, (10, 11, 12))
+    # validation DS by what is scored: run 11 is best, then 12, then 10; the mean of 11 and 12
+    # ties 11 alone (kept: at least as good), and adding 10 to them lowers it (left out)
+    table = {"seed_10": 80.0, "seed_11": 90.0, "seed_12": 85.0, "mean_11_12": 90.0, "mean_11_12_10": 89.0}
+    scored: list[str] = []
+
+    def fake_evaluate(driver: str, suite: str, split: str, out_dir: Path, workers: int = 2, limit=None):
+        assert split == "val" and limit is None  # all routes of the eval split
+        scored.append(Path(out_dir).name)
+        return {"ds": table[Path(out_dir).name.rsplit("_", 1)[0]]}
+
+    monkeypatch.setattr(plantrl.eval.benchmark, "evaluate", fake_evaluate)
+    cfg = FinetuneConfig(seeds=(10, 11, 12))
+    soup = greedy_soup(out, cfg)
+    assert soup["kept"] == [11, 12] and soup["ds"] == 90.0
+    assert [step["seeds"] for step in soup["steps"]] == [[11, 12], [11, 12, 10]]
+    assert [step["kept"] for step in soup["steps"]] == [True, False]
+    assert json.loads((out / "soup" / "soup.json").read_text()) == json.loads(json.dumps(soup))
+    mean = _weights(out / "soup" / "mean_11_12.pt")
+    a, b = (_weights(member_folder(out, s) / "model.pt") for s in (11, 12))
+    assert all(torch.allclose(mean[k], (a[k] + b[k]) / 2) for k in mean if mean[k].is_floating_point())
+    # a run whose weights changed (resumed with more decisions) is scored afresh, not resumed
+    first = list(scored)
+    _fake_runs(tiny_plant_run, out, (10,))
+    with torch.no_grad():
+        model = checkpoint.load(member_folder(out, 10) / "model.pt")[0]
+        next(model.parameters()).add_(1.0)
+        checkpoint.save(member_folder(out, 10) / "model.pt", model)
+    scored.clear()
+    greedy_soup(out, cfg)
+    changed = [name for name in scored if name.startswith("seed_10_")]
+    assert changed and changed[0] not in first
+    assert [n for n in scored if n.startswith("seed_11_")] == [n for n in first if n.startswith("seed_11_")]

@@ -94,6 +94,10 @@ def test_finetune_writes_a_run_logs_its_terms_and_resumes(tiny_plant_run: Path, 
     again = finetune(tiny_plant_run, out, FinetuneConfig(total_decisions=96, **TINY), progress_bar=False)
     assert again["decisions"] == 96 and again["iterations"] == 3  # resumed, not restarted
     assert max(v.get("relative_l2", 0) for v in again["param_drift"].values()) > 0  # it trained
+    record = (out / "finetune.json").read_text()
+    third = finetune(tiny_plant_run, out, FinetuneConfig(total_decisions=96, **TINY), progress_bar=False)
+    assert third["seconds"] == again["seconds"] > 0  # a finished run keeps its record
+    assert (out / "finetune.json").read_text() == record
     lrs = {
         g["name"]: g["lr"]
         for g in RegularisedPPO.load(out / "ppo.zip", device="cpu").policy.optimizer.param_groups
