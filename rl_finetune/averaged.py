@@ -9,11 +9,15 @@ mean is a model near all of them: a "model soup". ``finetune`` comes here when
   with its own ``ppo.zip``, TensorBoard, eval history and exports), all at once, each in a
   process of its own (the spawn start method: its envs are processes again);
 - then writes to ``out``: ``config.json`` (the config with all seeds); ``model.pt``, the
-  mean of the runs' final ``model.pt`` (what ``evaluate --driver ppo:OUT`` reads);
-  ``param_drift.json``, how far that mean moved from the BC weights; ``finetune.json``.
+  mean of the weights of some or all of the runs' final ``model.pt`` (what ``evaluate
+  --driver ppo:OUT`` reads), chosen by ``FinetuneConfig.soup``: "greedy" (the default),
+  ``greedy_soup`` on the validation split, its evaluations in ``out/soup/``; "uniform", all
+  runs; ``param_drift.json``, how far that mean moved from the BC weights;
+  ``finetune.json``.
 
 A killed or failed run leaves the others' folders as they are; the same command again
-resumes each run where it stopped and writes the mean when all are done.
+resumes each run where it stopped and writes the mean when all are done. On a finished
+folder the same command with another ``soup`` remakes ``model.pt`` from the same runs.
 """
 
 from __future__ import annotations
@@ -77,8 +81,8 @@ def finetune_averaged(
                 f"{out}: the runs with seeds {failed} failed (their errors are above); "
                 "the same command again resumes every run where it stopped"
             )
-        elapsed = time.perf_counter() - start
         members = {s: json.loads((member_folder(out, s) / "finetune.json").read_text()) for s in cfg.seeds}
+        soup_start = time.perf_counter()
         if cfg.soup == "greedy":
             soup = greedy_soup(out, cfg)
             kept = soup["kept"]
@@ -93,7 +97,10 @@ def finetune_averaged(
             "seeds": list(cfg.seeds),
             "decisions": int(first["decisions"]),  # per run
             "iterations": int(first["iterations"]),
-            "seconds": elapsed,
+            # this command's wall time (training, if any was left, and the soup), and the soup's
+            # part of it; each run's own training time is in members
+            "seconds": time.perf_counter() - start,
+            "soup_seconds": time.perf_counter() - soup_start,
             # all runs together, over the time they ran side by side
             "decisions_per_s": sum(m["decisions_per_s"] for m in members.values()),
             "soup": soup,
