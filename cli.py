@@ -261,7 +261,9 @@ def cmd_finetune(args: argparse.Namespace) -> int:
         raise SystemExit(f"plantrl finetune: error: {err}") from None
     print(json.dumps({k: v for k, v in result.items() if k not in ("param_drift", "members")}))
     if len(cfg.seeds) > 1:
-        print(f"wrote {args.out}/model.pt (the mean of the runs' weights), {args.out}/seed_<n>/ (a run each)")
+        soup = result["soup"]
+        which = f"seeds {soup['kept']}, the greedy soup" if soup["soup"] == "greedy" else "all runs"
+        print(f"wrote {args.out}/model.pt (the weight mean of {which}), {args.out}/seed_<n>/ (a run each)")
     else:
         print(f"wrote {args.out}/model.pt, {args.out}/ppo.zip, {args.out}/eval_history.jsonl, {args.out}/tb/")
     return 0
