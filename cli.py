@@ -451,7 +451,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--seeds",
         default=None,
         help="one PPO run per seed, e.g. 10,11,12 (the default): several train at once and the "
-        "result is the mean of their weights; one seed: a single run",
+        "result is a mean of their weights (FinetuneConfig.soup: greedy on the validation split, "
+        "or uniform); one seed: a single run",
     )
     p.add_argument(
         "--set", action="append", metavar="KEY=VALUE", help="override a FinetuneConfig field, e.g. n_envs=4"

@@ -28,9 +28,9 @@ class PipelinePreset:
     probe_seeds: int | None  # probe seeds per probe; None = all 5
     workers: int = 2
     ppo_n_steps: int = 128
-    # One PPO run per seed, several trained at once and averaged (FinetuneConfig.seeds).
-    # The small presets train one: three would take about twice the wall time, and the
-    # mean was measured at the full budget only (docs/ppo.md)
+    # One PPO run per seed, several trained at once and their greedy soup kept
+    # (FinetuneConfig.seeds, soup). The small presets train one: three would take about
+    # twice the wall time, and the soup was measured at the full budget only (docs/ppo.md)
     ppo_seeds: tuple[int, ...] = (0,)
 
 
@@ -104,7 +104,7 @@ def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
     )
     dagger = train_dagger(out / "data", out / "bc", BCConfig(preset=p.bc_preset), dagger_cfg)
     bc = dagger["stages"][-1]["train"]
-    runs = f"{len(p.ppo_seeds)} runs at once, averaged" if len(p.ppo_seeds) > 1 else "one run"
+    runs = f"{len(p.ppo_seeds)} runs at once, their greedy soup" if len(p.ppo_seeds) > 1 else "one run"
     _stage(3, f"finetune: PPO for {p.ppo_decisions} decisions ({runs}) -> {out / 'ppo'}")
     ppo_cfg = FinetuneConfig(
         total_decisions=p.ppo_decisions,

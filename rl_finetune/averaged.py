@@ -1,4 +1,4 @@
-"""Several PPO runs from one BC model, trained at once, and the mean of their weights.
+"""Several PPO runs from one BC model, trained at once, and a mean of their weights.
 
 Why: PPO runs from one starting model end far apart (docs/ppo.md, "The spread between
 runs of one starting model"), while each moves the BC weights by about 0.1 %, so their
@@ -16,15 +16,20 @@ mean is a model near all of them: a "model soup". ``finetune`` comes here when
   ``finetune.json``.
 
 A killed or failed run leaves the others' folders as they are; the same command again
-resumes each run where it stopped and writes the mean when all are done. On a finished
+resumes each run where it stopped and writes the mean when all are done. The runs end with
+the command, however it is killed (``die_with_parent``). On a finished
 folder the same command with another ``soup`` remakes ``model.pt`` from the same runs.
 """
 
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import json
 import multiprocessing
+import os
+import signal
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -43,16 +48,30 @@ def member_folder(out: Path, seed: int) -> Path:
     return Path(out) / f"seed_{seed}"
 
 
-def _train_member(init: str, out: str, cfg: FinetuneConfig, position: int, progress_bar: bool) -> None:
+def die_with_parent(parent: int) -> None:
+    """Asks Linux to send this process SIGTERM when its parent dies, however the parent dies:
+    a ``finetune`` killed by a signal runs no clean-up, and its runs would train on as
+    orphans. (Their own env workers end by themselves when their pipes close.)"""
+    if sys.platform.startswith("linux"):
+        pr_set_pdeathsig = 1  # <linux/prctl.h>
+        ctypes.CDLL(None).prctl(pr_set_pdeathsig, int(signal.SIGTERM))
+    if os.getppid() != parent:  # it died before the request took effect
+        raise SystemExit(1)
+
+
+def _train_member(
+    init: str, out: str, cfg: FinetuneConfig, position: int, progress_bar: bool, parent: int
+) -> None:
+    die_with_parent(parent)
     finetune_run(Path(init), Path(out), cfg, progress_bar=progress_bar, bar_position=position)
 
 
 def finetune_averaged(
     init: Path, out: Path, cfg: FinetuneConfig, progress_bar: bool = True
 ) -> dict[str, Any]:
-    """Train (or resume) one run per seed of ``cfg.seeds`` at once; write their weight mean.
-    Returns the summary: the runs' budget, wall time, throughput of all runs together, the
-    mean's drift from BC and each run's own summary."""
+    """Train (or resume) one run per seed of ``cfg.seeds`` at once; write a weight mean of
+    them (``cfg.soup``). Returns the summary: the runs' budget, wall time, throughput of all
+    runs together, the soup, the mean's drift from BC and each run's own summary."""
     out = Path(out)
     with atomic.hold(out):
         ckpt = start_run_folder(init, out, cfg)
@@ -62,7 +81,14 @@ def finetune_averaged(
         for position, seed in enumerate(cfg.seeds):
             process = context.Process(
                 target=_train_member,
-                args=(str(ckpt), str(member_folder(out, seed)), cfg.member(seed), position, progress_bar),
+                args=(
+                    str(ckpt),
+                    str(member_folder(out, seed)),
+                    cfg.member(seed),
+                    position,
+                    progress_bar,
+                    os.getpid(),
+                ),
                 name=f"finetune-seed-{seed}",
             )
             process.start()

@@ -2,7 +2,7 @@
 
 ``finetune(init, out, cfg)`` builds ``PlanTPolicy`` from the BC checkpoint, runs
 ``RegularisedPPO`` over the suite's train split and writes to ``out`` (for one seed; with
-several, one such run per seed goes into ``out/seed_<n>/`` and ``out/model.pt`` is the mean
+several, one such run per seed goes into ``out/seed_<n>/`` and ``out/model.pt`` is a mean
 of their weights, ``rl_finetune/averaged.py``):
 
 - ``config.json``: the resolved fine-tuning config;
@@ -141,10 +141,11 @@ class FinetuneConfig:
     # 2022): every run scored closed-loop on all routes of ``eval_split``, then, best first,
     # a run joins the weight mean if the mean with it scores at least the DS without it.
     # "uniform": the mean of all runs (the default from eb87891 to this field). Why greedy:
-    # over three starting models the 66 validation routes ranked the runs as the test split
-    # did, and the uniform mean of the seed-2 model missed the collision bar (59 % of IL's)
-    # through its one run that learned the crash stop late (docs/ppo.md, "The greedy soup").
-    # Costs three to five evaluations of the validation split, about 4 min on 2 cores.
+    # from each of three starting models the 66 validation routes put first the run that was
+    # best on test too, and the greedy soup met all four bars of the PPO issue from each,
+    # where the uniform mean missed the collision bar from one (59 % of IL's), dragged by a
+    # run that learned the crash stop late (docs/ppo.md, "The greedy soup").
+    # Costs three to five evaluations of the validation split: 2 min 44 s to 2 min 52 s here.
     # May change on a finished folder: the same command with another soup remakes model.pt.
     soup: str = "greedy"
     reward: RewardConfig = dataclasses.field(default_factory=RewardConfig)
@@ -473,7 +474,7 @@ def make_vec_env(cfg: FinetuneConfig) -> VecEnv:
 
 def finetune(init: Path, out: Path, cfg: FinetuneConfig, progress_bar: bool = True) -> dict[str, Any]:
     """Run (or resume) PPO fine-tuning; returns the run's summary. Several ``cfg.seeds``:
-    one run per seed, all at once, and the mean of their weights (``rl_finetune/averaged.py``)."""
+    one run per seed, all at once, and a mean of their weights (``rl_finetune/averaged.py``)."""
     if len(cfg.seeds) > 1:
         from plantrl.rl_finetune.averaged import finetune_averaged  # it runs finetune_run per seed
 

@@ -159,3 +159,47 @@ def test_the_greedy_soup_adds_runs_best_first_while_validation_ds_does_not_fall(
     changed = [name for name in scored if name.startswith("seed_10_")]
     assert changed and changed[0] not in first
     assert [n for n in scored if n.startswith("seed_11_")] == [n for n in first if n.startswith("seed_11_")]
+
+
+KILLED_PARENT = """
+import sys
+from pathlib import Path
+from plantrl.rl_finetune.ppo import FinetuneConfig, finetune
+cfg = FinetuneConfig(**{**eval(sys.argv[3]), "total_decisions": 10**7})  # runs far longer than the test
+finetune(Path(sys.argv[1]), Path(sys.argv[2]), cfg, progress_bar=False)
+"""
+
+
+def test_runs_end_with_their_parent_however_it_is_killed(tiny_plant_run: Path, tmp_path: Path) -> None:
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "ppo"
+    parent = subprocess.Popen(
+        [sys.executable, "-c", KILLED_PARENT, str(tiny_plant_run), str(out), repr(TWO_RUNS)]
+    )
+    locks = [member_folder(out, s) / ".lock" for s in (0, 1)]
+    deadline = time.monotonic() + 120
+    try:  # each run writes its pid into its folder's lock once it has started
+        while not all(p.exists() and p.read_text().strip() for p in locks):
+            assert parent.poll() is None and time.monotonic() < deadline, "the runs did not start"
+            time.sleep(0.2)
+    finally:
+        parent.send_signal(signal.SIGKILL)
+        parent.wait()
+    pids = [int(p.read_text()) for p in locks]
+    deadline = time.monotonic() + 30
+
+    def alive(pid: int) -> bool:
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False
+        return True
+
+    while any(alive(pid) for pid in pids) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not any(alive(pid) for pid in pids), "a run trained on after its parent was killed"
