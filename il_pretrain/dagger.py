@@ -74,8 +74,7 @@ def train_dagger(
     model_overrides: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     run_dir = Path(run_dir)
-    with atomic.hold(run_dir):
-        run_dir.mkdir(parents=True, exist_ok=True)
+    with atomic.hold(run_dir):  # creates it
         log_path = run_dir / "dagger.json"
         log: dict[str, Any] = {"dagger": dataclasses.asdict(cfg), "bc": dataclasses.asdict(bc), "stages": []}
         # seconds that earlier sessions spent on the stages they finished: a resume adds to them
