@@ -145,7 +145,7 @@ class FinetuneConfig:
     # best on test too, and the greedy soup met all four bars of the PPO issue from each,
     # where the uniform mean missed the collision bar from one (59 % of IL's), dragged by a
     # run that learned the crash stop late (docs/ppo.md, "The greedy soup").
-    # Costs three to five evaluations of the validation split: 2 min 44 s to 2 min 52 s here.
+    # Costs three to five evaluations of the validation split: 2 min 44 s to 3 min 1 s here.
     # May change on a finished folder: the same command with another soup remakes model.pt.
     soup: str = "greedy"
     reward: RewardConfig = dataclasses.field(default_factory=RewardConfig)
