@@ -149,7 +149,6 @@ def test_the_greedy_soup_adds_runs_best_first_while_validation_ds_does_not_fall(
     assert all(torch.allclose(mean[k], (a[k] + b[k]) / 2) for k in mean if mean[k].is_floating_point())
     # a run whose weights changed (resumed with more decisions) is scored afresh, not resumed
     first = list(scored)
-    _fake_runs(tiny_plant_run, out, (10,))
     with torch.no_grad():
         model = checkpoint.load(member_folder(out, 10) / "model.pt")[0]
         next(model.parameters()).add_(1.0)
