@@ -85,8 +85,7 @@ def evaluate(
     if limit is not None:
         pairs = pairs[:limit]
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    with atomic.hold(out_dir):
+    with atomic.hold(out_dir):  # creates it
         routes_path = out_dir / "routes.jsonl"
         done = {(r["scenario"], r["seed"]): r for r in read_routes(routes_path)}
         # rewrite the file without a torn tail before appending to it

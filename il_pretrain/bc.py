@@ -235,8 +235,7 @@ def train_bc(
 
     torch.set_num_threads(cfg.threads)
     run_dir = Path(run_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    with atomic.hold(run_dir):
+    with atomic.hold(run_dir):  # creates it
         data_dirs = [Path(d) for d in (data_dir if isinstance(data_dir, list) else [data_dir])]
         data_key = " ".join(map(str, data_dirs))
         model_cfg = preset(cfg.preset, **(model_overrides or {}))
@@ -324,9 +323,8 @@ def train_bc(
                     writer.add_scalar("bc/lr", lr, step)
                     writer.add_scalar("bc/samples_per_s", seen / max(time.perf_counter() - t0, 1e-9), step)
                     bar.set_postfix(loss=f"{float(terms['loss']):.3f}")
-                if (
-                    k == steps_per_epoch - 1 or step == total - 1
-                ):  # end of an epoch or of the run: validate, save
+                # end of an epoch or of the run: validate, save
+                if k == steps_per_epoch - 1 or step == total - 1:
                     val = evaluate_offline(model, data, val_idx, cfg)
                     for name, mean in val.items():
                         writer.add_scalar(f"bc/val_{name}", mean, step)

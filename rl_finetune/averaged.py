@@ -17,8 +17,8 @@ mean is a model near all of them: a "model soup". ``finetune`` comes here when
 
 A killed or failed run leaves the others' folders as they are; the same command again
 resumes each run where it stopped and writes the mean when all are done. The runs end with
-the command, however it is killed (``die_with_parent``). On a finished
-folder the same command with another ``soup`` remakes ``model.pt`` from the same runs.
+the command, however it is killed (``die_with_parent``). On a finished folder the same
+command with another ``soup`` remakes ``model.pt`` from the same runs.
 """
 
 from __future__ import annotations

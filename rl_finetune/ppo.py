@@ -130,11 +130,11 @@ class FinetuneConfig:
     eval_workers: int = 2
     torch_threads: int = 2  # per run: three runs at once share 2 cores (measured so)
     # One PPO run per seed. Several: trained at once, the result is a mean of their
-    # weights (``soup`` below, rl_finetune/averaged.py). Why three by default: runs from one starting model
-    # end far apart (collisions 38 to 76 % of IL's over four seeds from one model), and the
-    # mean of three runs' weights drove better than the runs themselves did on average, in
-    # each of three starting models (docs/ppo.md, "Three runs and the mean of their
-    # weights"). Three runs at once take 49 to 57 min on 2 cores otherwise idle. One seed:
+    # weights (``soup`` below, rl_finetune/averaged.py). Why three by default: runs from one
+    # starting model end far apart (collisions 38 to 76 % of IL's over four seeds from one
+    # model), and the mean of three runs' weights drove better than the runs themselves did
+    # on average, in each of three starting models (docs/ppo.md, "Three runs and the mean of
+    # their weights"). Three runs at once take 49 to 57 min on 2 cores otherwise idle. One seed:
     # a single run written into ``out`` itself (the layout of every run before).
     seeds: tuple[int, ...] = (10, 11, 12)
     # How several runs make ``model.pt`` (rl_finetune/averaged.py). "greedy" (Wortsman et al.,
