@@ -3,8 +3,10 @@
 - losses: L1 on waypoints x1, L1 on the path x5, two-hot cross-entropy on target speed x1
   (PATH representation), forecasting cross-entropy x1 (each object's binned pose and speed
   0.25 s later, masked where the object is gone);
-- AdamW (lr 1e-4, betas 0.9 / 0.95, weight decay 0.1), batch 128, gradient clip 1.0, the
-  learning rate x0.1 over the last 1/30 of the steps;
+- AdamW (betas 0.9 / 0.95, weight decay 0.1), batch 128, gradient clip 1.0, the learning
+  rate x0.1 over the last 1/30 of the steps. The lr is 1e-3, not the paper's 1e-4: that is
+  set for about 117k steps, and 30 minutes on 2 cores give about 4k. At 1e-4 the `cpu` model
+  underfits (docs/plant.md, "The learning rate");
 - recovery augmentation in the loader: with probability 0.5 the ego frame is shifted
   laterally (uniform +-1 m) and rotated (uniform +-5 deg); tokens and labels move with it,
   and so does the map raster of a map-token model (resampled, nearest pixel; what the shift
@@ -52,7 +54,7 @@ LABELS = ("waypoints", "path", "target_speed", "forecast", "forecast_mask")
 @dataclass(frozen=True)
 class BCConfig:
     preset: str = "cpu"
-    lr: float = 1e-4
+    lr: float = 1e-3  # the paper's 1e-4 underfits the steps a 30-minute budget allows
     betas: tuple[float, float] = (0.9, 0.95)
     weight_decay: float = 0.1
     batch_size: int = 128

@@ -125,6 +125,22 @@ def test_finetune_probe_and_report_refuse_bad_input_clearly(
     assert main(["evaluate", "--driver", "ppo-typo:x", "--out", str(tmp_path / "e")]) == 2
 
 
+def test_train_bc_and_dagger_take_the_learning_rate(tmp_path: Path) -> None:
+    from plantrl.il_pretrain.bc import BCConfig
+
+    data = tmp_path / "data"
+    assert main(["collect", "--out", str(data), "--limit", "2", "--workers", "1"]) == 0
+    common = ["--data", str(data), "--preset", "tiny", "--lr", "0.0005"]
+    assert main(["train-bc", *common, "--out", str(tmp_path / "bc"), "--steps", "1"]) == 0
+    assert json.loads((tmp_path / "bc" / "config.json").read_text())["bc"]["lr"] == 0.0005
+    dagger = ["dagger", *common, "--out", str(tmp_path / "dagger"), "--rounds", "0", "--stage-steps", "1"]
+    assert main(dagger) == 0
+    assert json.loads((tmp_path / "dagger" / "round_0" / "config.json").read_text())["bc"]["lr"] == 0.0005
+    # without --lr: BCConfig's default
+    assert main(["train-bc", *common[:4], "--out", str(tmp_path / "bc2"), "--steps", "1"]) == 0
+    assert json.loads((tmp_path / "bc2" / "config.json").read_text())["bc"]["lr"] == BCConfig.lr
+
+
 def test_collect_map_raster_and_train_bc_map_token_make_a_map_model(tmp_path: Path) -> None:
     from plantrl.policies import checkpoint
 
