@@ -77,8 +77,8 @@ class BCConfig:
 
     def __post_init__(self) -> None:
         counts = [self.batch_size] + [n for n in (self.epochs, self.steps) if n is not None]
-        if min(counts) < 1 or self.budget_min <= 0:
-            raise ValueError("BCConfig: batch_size, epochs and steps must be >= 1 and budget_min > 0")
+        if min(counts) < 1 or self.budget_min <= 0 or self.lr <= 0:
+            raise ValueError("BCConfig: batch_size, epochs and steps must be >= 1, budget_min and lr > 0")
         if not 0 <= self.augment_prob <= 1 or not 0 < self.val_fraction < 1:
             raise ValueError("BCConfig: augment_prob must be in [0, 1] and val_fraction in (0, 1)")
 

@@ -139,6 +139,8 @@ def test_train_bc_and_dagger_take_the_learning_rate(tmp_path: Path) -> None:
     # without --lr: BCConfig's default
     assert main(["train-bc", *common[:4], "--out", str(tmp_path / "bc2"), "--steps", "1"]) == 0
     assert json.loads((tmp_path / "bc2" / "config.json").read_text())["bc"]["lr"] == BCConfig.lr
+    assert main(["train-bc", *common[:4], "--lr", "-1", "--out", str(tmp_path / "bc3")]) == 2
+    assert not (tmp_path / "bc3").exists()
 
 
 def test_collect_map_raster_and_train_bc_map_token_make_a_map_model(tmp_path: Path) -> None:
