@@ -181,7 +181,7 @@ def cmd_dagger(args: argparse.Namespace) -> int:
         workers=args.workers,
         stage_steps=_int_list("--stage-steps", args.stage_steps),
     )
-    bc = BCConfig(preset=args.preset, seed=args.seed, lr=args.lr or BCConfig.lr)
+    bc = BCConfig(preset=args.preset, seed=args.seed, lr=BCConfig.lr if args.lr is None else args.lr)
     log = train_dagger(Path(args.data), Path(args.out), bc, cfg, model_overrides=_model_overrides(args))
     for stage in log["stages"]:
         t = stage["train"]
@@ -204,7 +204,7 @@ def cmd_train_bc(args: argparse.Namespace) -> int:
         steps=args.steps,
         seed=args.seed,
         batch_size=args.batch_size,
-        lr=args.lr or BCConfig.lr,
+        lr=BCConfig.lr if args.lr is None else args.lr,
     )
     init = checkpoint.resolve(Path(args.init)) if args.init else None
     result = train_bc(
@@ -415,7 +415,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--budget-min", type=float, default=25.0, help="training time budget in minutes")
     p.add_argument("--batch-size", type=int, default=128)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--lr", type=float, default=0.0, help="AdamW's learning rate (default: BCConfig's)")
+    p.add_argument("--lr", type=float, default=None, help="AdamW's learning rate (default: BCConfig's)")
     p.add_argument("--representation", default="", help="WPS, PATH or P+WP (default: the preset's)")
     p.add_argument(
         "--generator", default="", help="single_gru, multi_gru or multi_linear (default: the preset's)"
@@ -435,7 +435,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--routes", type=int, default=None, help="train routes driven per round (default all)")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--lr", type=float, default=0.0, help="AdamW's learning rate (default: BCConfig's)")
+    p.add_argument("--lr", type=float, default=None, help="AdamW's learning rate (default: BCConfig's)")
     p.add_argument(
         "--stage-steps",
         default="",
