@@ -359,9 +359,14 @@ def _steps_for_budget(model, opt, data, train_idx, cfg: BCConfig, steps_per_epoc
     """Time a few steps and fit the steps in ``budget_min``: whole epochs when at least one
     fits (each epoch then sees every sample once), else the part of one epoch that fits."""
     probe = min(10, steps_per_epoch)
+    # Random batches, as training draws them: consecutive samples come from one or two routes
+    # with few objects, and trim_padding makes such batches cheaper. On short/train's expert
+    # data they kept 6.5 objects against 12.9 and took 0.34 s a step against 0.45
+    # (scripts/experiments/probe_bias.py); probing with them, DAgger's stages overran by 7 to 22 %.
+    order = torch.randperm(train_idx.size, generator=gen)
     start = time.perf_counter()
     for k in range(probe):
-        idx = torch.from_numpy(train_idx[(k * cfg.batch_size) % train_idx.size :][: cfg.batch_size])
+        idx = torch.from_numpy(train_idx)[order[k * cfg.batch_size : (k + 1) * cfg.batch_size]]
         _train_step(model, opt, data, idx, cfg, gen)
     per_step = (time.perf_counter() - start) / probe * 1.1  # validation and saving
     steps = max(1, int(cfg.budget_min * 60 / per_step))

@@ -10,8 +10,10 @@ privileged and can label any state, so the remedy costs only the learner's rollo
 
 The time budget is training time: ``first_share`` of it for BC from scratch on the expert
 data, the rest split evenly over the rounds, each of which fine-tunes the previous round's
-weights on the aggregated data (a fresh optimizer, the same recipe). Collection is not
-counted in it. Layout of a run folder::
+weights on the aggregated data (a fresh optimizer, the same recipe). A stage gets its share
+of what the earlier stages left: time that one did not use (it rounds down to whole epochs)
+or overran goes to or comes from the later ones. Collection is not counted in it. Layout
+of a run folder::
 
     RUN/round_0/            BC on the expert data (a train-bc run folder)
     RUN/data_round_K/       the learner of round K-1 driving, labelled by the expert
@@ -60,10 +62,19 @@ class DAggerConfig:
             )
 
     def stage_budgets(self) -> list[float]:
+        """The planned minutes per stage (BC, then each round), before any has run."""
         if self.rounds == 0:
             return [self.budget_min]
         rest = (1 - self.first_share) * self.budget_min / self.rounds
         return [self.first_share * self.budget_min] + [rest] * self.rounds
+
+    def stage_budget(self, k: int, spent_min: float) -> float:
+        """Minutes for stage ``k`` once the stages before it trained ``spent_min``: its share
+        of what is left. At least a quarter of its planned minutes, so that an earlier
+        overrun (another job slowing the machine) cannot leave a round without training."""
+        planned = self.stage_budgets()
+        left = self.budget_min - spent_min
+        return max(left * planned[k] / sum(planned[k:]), 0.25 * planned[k])
 
 
 def train_dagger(
@@ -83,8 +94,10 @@ def train_dagger(
         datasets = [Path(expert_data)]
         # a map-token model reads rasters, so its rounds record them as its expert data does
         map_raster = preset(bc.preset, **(model_overrides or {})).map_token
-        for k, budget in enumerate(cfg.stage_budgets()):
-            stage: dict[str, Any] = {"round": k, "budget_min": budget}
+        trained_s = 0.0  # by the stages before this one
+        for k in range(cfg.rounds + 1):
+            budget = cfg.stage_budget(k, trained_s / 60)
+            stage: dict[str, Any] = {"round": k, "budget_min": round(budget, 3)}
             init = None
             if k > 0:
                 learner = run_dir / f"round_{k - 1}" / "model.pt"
@@ -116,8 +129,9 @@ def train_dagger(
             )
             # a stage killed before it finished loses the time of that try
             stage["train_s"] = spent.get((k, "train_s"), 0.0) + time.perf_counter() - t0
+            trained_s += stage["train_s"]
             log["stages"].append(stage)
             atomic.write_json(log_path, log)
-        final = run_dir / f"round_{len(cfg.stage_budgets()) - 1}" / "model.pt"
+        final = run_dir / f"round_{cfg.rounds}" / "model.pt"
         atomic.write_bytes(run_dir / "model.pt", final.read_bytes())
         return log

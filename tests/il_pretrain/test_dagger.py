@@ -19,6 +19,9 @@ def test_a_dagger_round_collects_with_the_last_model_and_fine_tunes_it(tmp_path:
     log = train_dagger(tmp_path / "expert", tmp_path / "run", BCConfig(preset="tiny", batch_size=32), cfg)
     run = tmp_path / "run"
     assert [s["round"] for s in log["stages"]] == [0, 1]
+    # round 1's budget is its share of what BC left of the 0.1 minutes
+    left = cfg.stage_budget(1, log["stages"][0]["train_s"] / 60)
+    assert log["stages"][1]["budget_min"] == pytest.approx(left, abs=1e-3)
     index = read_index(run / "data_round_1")
     assert len(index["routes"]) == 2
     assert {r["learner"] for r in index["routes"].values()} == {str(run / "round_0" / "model.pt")}
@@ -41,6 +44,15 @@ def test_a_dagger_round_collects_with_the_last_model_and_fine_tunes_it(tmp_path:
     fixed = DAggerConfig(rounds=0, stage_steps=(5,), workers=1)
     log = train_dagger(tmp_path / "expert", tmp_path / "fixed", BCConfig(preset="tiny", batch_size=32), fixed)
     assert log["stages"][0]["train"]["steps"] == 5
+
+
+def test_a_stage_gets_its_share_of_what_the_earlier_stages_left() -> None:
+    cfg = DAggerConfig(rounds=2, budget_min=30, first_share=0.4)
+    assert cfg.stage_budget(0, 0.0) == pytest.approx(12)
+    assert cfg.stage_budget(1, 13.1) == pytest.approx(8.45)  # round 0 overran by 1.1 min
+    assert cfg.stage_budget(2, 13.1 + 7.5) == pytest.approx(9.4)  # round 1 left 1.5 min
+    assert cfg.stage_budget(2, 45.0) == pytest.approx(2.25)  # a quarter of its 9, not nothing
+    assert DAggerConfig(rounds=0).stage_budget(0, 0.0) == 30.0
 
 
 def test_stage_budgets_add_up_and_bad_configs_are_refused() -> None:
