@@ -208,6 +208,11 @@ def bc_losses(
 
 
 # ---------------------------------------------------------------------------- training
+def route_keys(raw: dict[str, np.ndarray]) -> np.ndarray:
+    """One key per sample naming its route (scenario and seed), for ``split_by_route``."""
+    return raw["scenario_id"] * 10_000_000 + raw["seed"]
+
+
 def split_by_route(route_key: np.ndarray, fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """Sample indices of train and validation: whole routes (scenario, seed) held out, so no
     validation sample has a near-twin from the same episode in training."""
@@ -254,9 +259,7 @@ def train_bc(
         if not model_cfg.map_token:
             raw.pop(MAP, None)  # a map-less model: 16 kB a sample not worth holding
         data = to_tensors(raw)
-        train_idx, val_idx = split_by_route(
-            raw["scenario_id"] * 10_000_000 + raw["seed"], cfg.val_fraction, cfg.seed
-        )
+        train_idx, val_idx = split_by_route(route_keys(raw), cfg.val_fraction, cfg.seed)
         steps_per_epoch = max(1, math.ceil(train_idx.size / cfg.batch_size))
         torch.manual_seed(cfg.seed)
         model = PlanT(model_cfg)

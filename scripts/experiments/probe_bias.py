@@ -11,7 +11,7 @@ import time
 
 import torch
 
-from plantrl.il_pretrain.bc import BCConfig, _train_step, split_by_route, to_tensors
+from plantrl.il_pretrain.bc import MAP, BCConfig, _train_step, route_keys, split_by_route, to_tensors
 from plantrl.il_pretrain.collect import load_shards
 from plantrl.policies.plant import PlanT, preset
 
@@ -20,9 +20,9 @@ def main(data_dir: str, n: int) -> None:
     cfg = BCConfig(preset="cpu")
     torch.set_num_threads(cfg.threads)
     raw = load_shards([data_dir])
-    raw.pop("map", None)
+    raw.pop(MAP, None)
     data = to_tensors(raw)
-    train_idx, _ = split_by_route(raw["scenario_id"] * 10_000_000 + raw["seed"], cfg.val_fraction, cfg.seed)
+    train_idx, _ = split_by_route(route_keys(raw), cfg.val_fraction, cfg.seed)
     model = PlanT(preset("cpu"))
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr)
     gen = torch.Generator().manual_seed(0)
