@@ -241,6 +241,7 @@ def train_bc(
     from torch.utils.tensorboard import SummaryWriter
 
     torch.set_num_threads(cfg.threads)
+    started = time.perf_counter()  # the budget counts loading and the timing probe too
     run_dir = Path(run_dir)
     with atomic.hold(run_dir):  # creates it
         data_dirs = [Path(d) for d in (data_dir if isinstance(data_dir, list) else [data_dir])]
@@ -286,7 +287,7 @@ def train_bc(
             elif cfg.epochs is not None:
                 total = cfg.epochs * steps_per_epoch
             else:
-                total = _steps_for_budget(model, opt, data, train_idx, cfg, steps_per_epoch, gen)
+                total = _steps_for_budget(model, opt, data, train_idx, cfg, steps_per_epoch, gen, started)
             resolved = {
                 "bc": dataclasses.asdict(cfg),
                 "model": dataclasses.asdict(model_cfg),
@@ -358,10 +359,11 @@ def _train_step(
     return {name: value.detach() for name, value in terms.items()}
 
 
-def _steps_for_budget(model, opt, data, train_idx, cfg: BCConfig, steps_per_epoch: int, gen) -> int:
-    """Time a few steps and fit the steps in ``budget_min``: whole epochs when at least one
-    fits (each epoch then sees every sample once), else the part of one epoch that fits."""
-    probe = min(10, steps_per_epoch)
+def _steps_for_budget(
+    model, opt, data, train_idx, cfg: BCConfig, steps_per_epoch: int, gen, started: float
+) -> int:
+    """Time a few steps and fit the steps in what is left of ``budget_min`` since ``started``."""
+    probe = min(20, steps_per_epoch)
     # Random batches, as training draws them: consecutive samples come from one or two routes
     # with few objects, and trim_padding makes such batches cheaper. On short/train's expert
     # data they kept 6.5 objects against 12.9 and took 0.34 s a step against 0.45
@@ -371,8 +373,18 @@ def _steps_for_budget(model, opt, data, train_idx, cfg: BCConfig, steps_per_epoc
     for k in range(probe):
         idx = torch.from_numpy(train_idx)[order[k * cfg.batch_size : (k + 1) * cfg.batch_size]]
         _train_step(model, opt, data, idx, cfg, gen)
-    per_step = (time.perf_counter() - start) / probe * 1.1  # validation and saving
-    steps = max(1, int(cfg.budget_min * 60 / per_step))
+    now = time.perf_counter()
+    return fit_steps(cfg.budget_min * 60 - (now - started), (now - start) / probe, steps_per_epoch)
+
+
+def fit_steps(left_s: float, step_s: float, steps_per_epoch: int) -> int:
+    """The steps that fit in ``left_s`` seconds at ``step_s`` a step: whole epochs when at
+    least one fits (each epoch then sees every sample once), else the part of one that fits.
+
+    Each step is counted 15 % dearer: about 3 % for validation, the rest for the probe's
+    noise (in DAgger's last stage a 10-step probe timed 0.424 s a step, the stage then ran
+    0.454, and with no later stage to absorb it the 30-minute budget overran by 10 s)."""
+    steps = max(1, int(left_s / (step_s * 1.15)))
     return steps if steps < steps_per_epoch else steps // steps_per_epoch * steps_per_epoch
 
 

@@ -108,12 +108,20 @@ def test_train_bc_writes_a_run_and_resumes_on_the_same_curve_after_a_kill(
 
 
 def test_a_time_budget_below_one_epoch_trains_part_of_one_and_saves_it(dataset: Path, tmp_path: Path) -> None:
-    # tiny steps take milliseconds: a 0.02 s budget fits a few steps, not the ~16 of an epoch
+    # loading and the probe take longer than 0.02 s: one step trains, not the ~16 of an epoch
     out = train_bc(dataset, tmp_path / "part", BCConfig(preset="tiny", batch_size=32, budget_min=0.02 / 60))
     resolved = json.loads((tmp_path / "part" / "config.json").read_text())
     steps_per_epoch = math.ceil(resolved["train_samples"] / 32)
     assert 1 <= out["steps"] < steps_per_epoch and out["epochs"] < 1
     assert (tmp_path / "part" / "model.pt").exists()  # saved at the run's end, not only per epoch
+
+
+def test_fit_steps_keeps_whole_epochs_and_leaves_room_for_validation() -> None:
+    from plantrl.il_pretrain.bc import fit_steps
+
+    assert fit_steps(600.0, 0.4, 2000) == 1304  # part of an epoch: 600 / (0.4 * 1.15)
+    assert fit_steps(700.0, 0.4, 440) == 1320  # 1521 steps fit: three whole epochs of 440
+    assert fit_steps(-5.0, 0.4, 440) == 1  # loading ate the budget: one step still trains
 
 
 def test_init_starts_from_a_checkpoints_weights(dataset: Path, tmp_path: Path) -> None:
