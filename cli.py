@@ -412,7 +412,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--preset", default="cpu", help="tiny, quick, cpu or paper")
     p.add_argument("--epochs", type=int, default=None, help="default: as many as fit in --budget-min")
     p.add_argument("--steps", type=int, default=None, help="exact optimizer steps (over --epochs)")
-    p.add_argument("--budget-min", type=float, default=25.0, help="training time budget in minutes")
+    p.add_argument("--budget-min", type=float, default=25.0, help="minutes, loading included")
     p.add_argument("--batch-size", type=int, default=128)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--lr", type=float, default=None, help="AdamW's learning rate (default: BCConfig's)")

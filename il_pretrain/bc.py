@@ -14,10 +14,11 @@
 - validation on a held-out 10 % of the routes (whole (scenario, seed) episodes).
 
 The paper's 30 epochs over 500k samples do not fit 2 cores, so the number of steps follows
-a time budget: the first steps are timed and the whole epochs that fit (or, if not one
-fits, the part of an epoch) are fixed in the run's config before training starts, so a
-resumed run follows the same curve. Nothing else should run on the machine meanwhile: two
-processes sharing 2 cores slow torch's threads more than twofold.
+a time budget that counts loading too: the first steps are timed and the whole epochs that
+fit in what is left (or, if not one fits, the part of an epoch) are fixed in the run's
+config before training starts, so a resumed run follows the same curve. Nothing else
+should run on the machine meanwhile: two processes sharing 2 cores slow torch's threads
+more than twofold.
 
 A run folder holds ``config.json`` (resolved), ``tb/`` (TensorBoard: ``bc/`` per loss term,
 learning rate, samples/s, validation), ``state.pt`` (resume: model, optimizer, step, RNG),
