@@ -14,12 +14,20 @@ from pathlib import Path
 from typing import Any
 
 from plantrl import atomic
+from plantrl.eval.closed_loop import evaluate
+from plantrl.eval.probes import PROBES, run_probes
+from plantrl.eval.report import write_report
+from plantrl.il_pretrain.bc import BCConfig
+from plantrl.il_pretrain.collect import collect
+from plantrl.il_pretrain.dagger import DAggerConfig, train_dagger
+from plantrl.rl_finetune.finetune import finetune
+from plantrl.rl_finetune.finetune_config import FinetuneConfig
 
 
 @dataclass(frozen=True)
 class PipelinePreset:
     collect_routes: int  # from short/train, families interleaved
-    bc_preset: str
+    model_preset: str
     bc_budget_min: float  # training minutes over BC and its DAgger rounds
     dagger_rounds: int
     ppo_decisions: int  # PPO env steps
@@ -38,7 +46,7 @@ PIPELINE_PRESETS = {
     # about 10 min on 2 cores for scripts/main.sh from a fresh clone, setup included (README)
     "quick": PipelinePreset(
         collect_routes=220,
-        bc_preset="quick",
+        model_preset="quick",
         bc_budget_min=4.0,
         dagger_rounds=1,
         ppo_decisions=6144,
@@ -48,7 +56,7 @@ PIPELINE_PRESETS = {
     ),
     "cpu": PipelinePreset(
         collect_routes=660,
-        bc_preset="cpu",
+        model_preset="cpu",
         bc_budget_min=30.0,
         dagger_rounds=2,
         ppo_decisions=92_160,
@@ -59,7 +67,7 @@ PIPELINE_PRESETS = {
     ),
     "smoke": PipelinePreset(
         collect_routes=11,
-        bc_preset="tiny",
+        model_preset="tiny",
         bc_budget_min=0.2,
         dagger_rounds=1,
         ppo_decisions=64,
@@ -77,14 +85,6 @@ def _stage(k: int, text: str) -> None:
 
 
 def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
-    from plantrl.eval.benchmark import evaluate
-    from plantrl.eval.probes import PROBES, run_probes
-    from plantrl.eval.report import write_report
-    from plantrl.il_pretrain.bc import BCConfig
-    from plantrl.il_pretrain.collect import collect
-    from plantrl.il_pretrain.dagger import DAggerConfig, train_dagger
-    from plantrl.rl_finetune.ppo import FinetuneConfig, finetune
-
     if preset_name not in PIPELINE_PRESETS:
         raise ValueError(f"unknown pipeline preset {preset_name!r}; known: {sorted(PIPELINE_PRESETS)}")
     p = PIPELINE_PRESETS[preset_name]
@@ -93,7 +93,7 @@ def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
     data = collect("short", "train", out / "data", workers=p.workers, limit=p.collect_routes)
     _stage(
         2,
-        f"dagger: BC preset {p.bc_preset} and {p.dagger_rounds} DAgger round(s), "
+        f"dagger: model preset {p.model_preset} and {p.dagger_rounds} DAgger round(s), "
         f"{p.bc_budget_min} min of training -> {out / 'bc'}",
     )
     dagger_cfg = DAggerConfig(
@@ -102,7 +102,7 @@ def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
         routes=p.collect_routes,
         workers=p.workers,
     )
-    dagger = train_dagger(out / "data", out / "bc", BCConfig(preset=p.bc_preset), dagger_cfg)
+    dagger = train_dagger(out / "data", out / "bc", BCConfig(model_preset=p.model_preset), dagger_cfg)
     bc = dagger["stages"][-1]["train"]
     runs = f"{len(p.ppo_seeds)} runs at once, their greedy soup" if len(p.ppo_seeds) > 1 else "one run"
     _stage(3, f"finetune: PPO for {p.ppo_decisions} decisions ({runs}) -> {out / 'ppo'}")
@@ -137,7 +137,7 @@ def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
     epochs = sum(st["train"]["epochs"] for st in dagger["stages"])
     preamble = (
         f"Pipeline preset `{preset_name}`: data {data['samples']} samples from {data['kept_routes']} routes; "
-        f"BC `{p.bc_preset}` with {p.dagger_rounds} DAgger round(s), "
+        f"BC `{p.model_preset}` with {p.dagger_rounds} DAgger round(s), "
         f"{epochs:.1f} epochs in all; PPO {ppo['decisions']} decisions "
         f"({ppo['iterations']} iterations), {runs}."
     )

@@ -22,8 +22,10 @@ from gymnasium import spaces
 from plantrl.envs.catalog import SCENES
 from plantrl.envs.config import EnvConfig
 from plantrl.envs.events import StepEvents
+from plantrl.envs.lanes import LaneTable
 from plantrl.envs.observation import observation_space, observe
 from plantrl.envs.plan import ACTION_BOUND, ACTION_SIZE, Plan, PlanExecutor
+from plantrl.envs.scenario import build, load
 from plantrl.envs.scenes import Scene
 from plantrl.envs.world import SIM_DT, World
 
@@ -50,8 +52,6 @@ class PlanTDrivingEnv(gym.Env):
         # ``scene_factory(rng) -> Scene`` replaces the named scene (tests, suites)
         self._scene_factory = scene_factory
         if scene_factory is None and self.cfg.scenario is not None:
-            from plantrl.envs.scenario import build, load
-
             spec = load(self.cfg.scenario)  # validated once, built per seed
             self._scene_factory = lambda rng: build(spec, rng)
         self.world: World | None = None
@@ -78,7 +78,6 @@ class PlanTDrivingEnv(gym.Env):
 
     def load_scene(self, scene: Scene) -> None:
         """Start an episode on a given scene (used by reset and by open-loop probes)."""
-        from plantrl.envs.lanes import LaneTable
 
         route = scene.route(LaneTable.from_network(scene.network))
         self.scene = scene
@@ -122,7 +121,7 @@ class PlanTDrivingEnv(gym.Env):
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
             return None
-        from plantrl.envs.render import render_world
+        from plantrl.envs.render import render_world  # matplotlib: only for envs that render
 
         world = self._require_world()
         return render_world(world, self.executor, self.cfg.render_size, self.cfg.render_view_m)

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from plantrl.envs.actors import Behaviour, Kind, ObjectClass
+from plantrl.envs.env import PlanTDrivingEnv
 from plantrl.envs.lanes import LaneTable
 from plantrl.envs.scenes import Scene, add_static, locate, sequence_length
 
@@ -273,7 +274,6 @@ def _describe(selector: Selector) -> str:
 # ---------------------------------------------------------------------------- live envs
 def snapshot(env: object) -> Scene:
     """The env's current state as a scene (actors as they are now)."""
-    from plantrl.envs.env import PlanTDrivingEnv
 
     assert isinstance(env, PlanTDrivingEnv)
     if env.world is None or env.scene is None:
@@ -286,7 +286,6 @@ def snapshot(env: object) -> Scene:
 def apply_to_env(env: object, perturbation: Perturbation) -> dict:
     """Perturb a live env in place and return the new observation (time and light phases
     carry on; events and triggers start afresh from the perturbed state)."""
-    from plantrl.envs.env import PlanTDrivingEnv
 
     assert isinstance(env, PlanTDrivingEnv)
     t = env.world.t if env.world is not None else 0.0

@@ -9,8 +9,8 @@ from highway_env.road.road import LaneIndex
 
 from plantrl.envs.actors import Actors, Behaviour, Kind, ObjectClass
 from plantrl.envs.lanes import LaneTable
+from plantrl.envs.placement import add_car, lane_pose
 from plantrl.envs.rules import Crossing, CutIn, RuleSpec, Spawn, StopLine, Zone
-from plantrl.envs.scenes import add_car, lane_pose
 
 
 def add_stop_line(

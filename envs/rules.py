@@ -39,15 +39,36 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import IntEnum
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 from highway_env.road.road import LaneIndex
 
-from plantrl.envs.actors import Behaviour, Kind
+from plantrl.envs.actors import Actors, Behaviour, Kind
+from plantrl.envs.events import StepEvents
+from plantrl.envs.lanes import LaneTable
+from plantrl.envs.route import Route
+from plantrl.envs.traffic import COMFORT_ACC_MAX, COMFORT_ACC_MIN, DISTANCE_WANTED, TIME_WANTED
 
-if TYPE_CHECKING:
-    from plantrl.envs.world import World
+
+class World(Protocol):
+    """What the rules read and call of ``envs.world.World``; a protocol, so that the world
+    can own its ``Rules`` without the two modules importing each other."""
+
+    actors: Actors
+    lanes: LaneTable
+    route: Route | None
+    ego: int | None
+    t: float
+    rng: np.random.Generator
+    _s: np.ndarray  # (actors, lanes): arc length of each actor on each lane
+    _r: np.ndarray  # (actors, lanes): lateral offset of each actor from each lane
+
+    @property
+    def route_s(self) -> float: ...
+
+    def spawn_car(self, lane: LaneIndex, s: float, speed: float) -> int: ...
+
 
 # plain ints: comparing against IntEnum members goes through enum machinery each time
 _IDM, _STILL, _WALKER, _SIGNAL = (
@@ -445,10 +466,8 @@ class Rules:
         return bool(ia.size and ib.size and self.conflict[ia[0], ib[0]])
 
     # ------------------------------------------------------------------ ego
-    def ego_events(self, world: World, events: object) -> None:
-        from plantrl.envs.events import StepEvents
-
-        assert isinstance(events, StepEvents) and world.ego is not None and world.route is not None
+    def ego_events(self, world: World, events: StepEvents) -> None:
+        assert world.ego is not None and world.route is not None
         a = world.actors
         e = world.ego
         t = world.t
@@ -512,8 +531,6 @@ class Rules:
 def _idm_to_standstill(speed: float, target: float, gap: float) -> float:
     """IDM acceleration against a standing car whose rear is at the stop line (so the car
     stops with its front about 2.5 m short of the line, as behind a queue)."""
-    from plantrl.envs.traffic import COMFORT_ACC_MAX, COMFORT_ACC_MIN, DISTANCE_WANTED, TIME_WANTED
-
     d = max(gap + 2.5, 0.1)
     target = max(target, 0.1)
     free = COMFORT_ACC_MAX * (1 - (max(speed, 0) / target) ** 4)

@@ -31,6 +31,7 @@ import yaml
 
 from plantrl.envs.actors import Actors, Behaviour, Kind
 from plantrl.envs.contact import find_contacts
+from plantrl.envs.junction import TURNS, four_way_junction
 from plantrl.envs.lanes import LaneTable
 from plantrl.envs.rule_actors import (
     add_crossing,
@@ -577,8 +578,6 @@ def build(spec: ScenarioSpec, rng: np.random.Generator) -> Scene:
     rules = RuleSpec(cycle=spec.light_cycle)
     actors = Actors()
     if road["type"] == "junction":
-        from plantrl.envs.junction import TURNS, four_way_junction
-
         net, inbound, connectors = four_way_junction(road["arm_length"], speed_limit=limit)
         rules.junction_connectors = connectors
         table = LaneTable.from_network(net)

@@ -22,9 +22,9 @@ from highway_env.road.road import LaneIndex, RoadNetwork
 
 from plantrl.envs.actors import KIND_SIZE, Actors, Behaviour, Kind
 from plantrl.envs.lanes import LaneTable
+from plantrl.envs.placement import add_car, lane_pose
 from plantrl.envs.route import Route
 from plantrl.envs.rules import RuleSpec
-from plantrl.envs.traffic import initial_timer
 
 LANE_WIDTH = 4.0  # highway-env's AbstractLane.DEFAULT_WIDTH
 Segment = tuple  # ("straight", length) | ("arc", radius, angle)
@@ -207,13 +207,6 @@ def sequence_length(table: LaneTable, lanes: Sequence[LaneIndex]) -> float:
 
 
 # ---------------------------------------------------------------------------- actors
-def lane_pose(table: LaneTable, lane: LaneIndex, s: float, lateral: float = 0.0) -> tuple[np.ndarray, float]:
-    """World position and lane heading at lane coordinates (s, lateral)."""
-    row = np.array([table.position_of[lane]])
-    pos = table.position(row, np.array([s]), np.array([lateral]))[0]
-    return pos, float(table.heading_at(row, np.array([s]))[0])
-
-
 def add_ego(
     actors: Actors,
     table: LaneTable,
@@ -226,35 +219,6 @@ def add_ego(
     pos, heading = lane_pose(table, lane, s, lateral)
     return actors.append(
         Kind.EGO, pos, heading + yaw, speed, behaviour=Behaviour.EGO, lane=table.position_of[lane], tag="ego"
-    )
-
-
-def add_car(
-    actors: Actors,
-    table: LaneTable,
-    lane: LaneIndex,
-    s: float,
-    speed: float,
-    target_speed: float | None = None,
-    delta: float = 4.0,
-    lane_change: bool = True,
-    tag: str = "traffic",
-) -> int:
-    """An IDM/MOBIL car on a lane (highway-env's default timer phase)."""
-    pos, heading = lane_pose(table, lane, s)
-    row = table.position_of[lane]
-    return actors.append(
-        Kind.CAR,
-        pos,
-        heading,
-        speed,
-        behaviour=Behaviour.IDM,
-        lane=row,
-        target_speed=target_speed,
-        delta=delta,
-        timer=float(initial_timer(pos)),
-        lane_change=lane_change,
-        tag=tag,
     )
 
 

@@ -24,6 +24,7 @@ from plantrl.envs.contact import candidate_pairs, find_contacts, remove_inward_s
 from plantrl.envs.controllers import Control, EgoModelConfig, ego_step
 from plantrl.envs.events import EventConfig, EventTracker, StepEvents, route_timeout_s
 from plantrl.envs.lanes import LaneTable
+from plantrl.envs.placement import add_car
 from plantrl.envs.route import Route
 from plantrl.envs.rules import Rules, RuleSpec
 from plantrl.envs.traffic import Candidates, ConnectedLanes, decide, integrate
@@ -349,8 +350,6 @@ class World:
 
     def spawn_car(self, lane: LaneIndex, s: float, speed: float) -> int:
         """Add an IDM car during the episode (traffic spawners); returns its row."""
-        from plantrl.envs.scenes import add_car
-
         row = add_car(
             self.actors,
             self.lanes,

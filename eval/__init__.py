@@ -1,1 +1,2 @@
-"""Metrics, drivers and the closed-loop benchmark; (next) the insight probes and the report."""
+"""Closed-loop evaluation: suite metrics, the benchmark runner (``closed_loop.py``),
+per-decision traces, the eight insight probes, the attention check and the IL-vs-RL report."""

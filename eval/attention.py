@@ -13,6 +13,8 @@ from typing import Any
 import numpy as np
 import torch
 
+from plantrl.envs.env import PlanTDrivingEnv
+from plantrl.envs.perturb import SWEEPS
 from plantrl.policies.plant import INPUT_KEYS, PlanT, plan_vector
 
 
@@ -55,8 +57,6 @@ def faithfulness(model: PlanT, frames: list[dict[str, Any]]) -> dict[str, float]
 
 def probe_frames(seeds: list[int]) -> list[dict[str, Any]]:
     """Observations of the open-loop probe sweeps (insights 1, 2, 4, 5) on ``seeds``."""
-    from plantrl.envs.env import PlanTDrivingEnv
-    from plantrl.envs.perturb import SWEEPS
 
     frames = []
     for name in ("obstacle_position", "obstacle_distance", "ego_rotation", "cut_in_distance"):

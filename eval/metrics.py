@@ -1,154 +1,17 @@
-"""Route and suite metrics from the env's event log, with CARLA Leaderboard 2.0's formulas.
-
-Per route (FACTS.md):
-
-- RC: route completion in percent (``progress_pct`` when the episode ended);
-- IS: the product of penalty factors, one per counted infraction: collision with a
-  pedestrian 0.5, a vehicle (emergency vehicles included) 0.6, a static or layout object
-  0.65; red light 0.7; stop sign 0.8; scenario timeout 0.7; failure to yield 0.7; and the
-  outside-route-lanes factor ``1 - pct/100``. CARLA's min-speed factor is not computed (our
-  traffic gives no reference speed for it); it is 1;
-- DS = RC x IS;
-- NDS (TF++): with ``d`` = driven route km (RC/100 x route length), ``RC x prod_j
-  (0.2 p_j)^(n_j / d) x outside-lanes factor``, so a constant infraction rate per km does
-  not sink long routes;
-- success: the route completed with IS = 1 (Bench2Drive);
-- collisions counted as CARLA does: those while the ego stands (below 0.1 m/s) are kept
-  apart (``standing_collisions``) and carry no penalty;
-- ``post_crash_m`` (ours): per counted collision, the distance from the impact to the first
-  moment the ego is below 0.1 m/s, or to the end of the episode if it never stopped.
-
-Suite: the mean of DS, RC, IS and NDS over routes, the success rate in percent, collisions
-per km by class (all counted collisions over all driven km), the mean ``post_crash_m`` over
-all collisions, and the same keys per family.
+"""Suite metrics from per-route results (``envs/scoring.py``): the mean of DS, RC, IS and
+NDS over routes, the success rate in percent, collisions per km by class (all counted
+collisions over all driven km), the mean ``post_crash_m`` over all collisions, and the same
+keys per family; and the paired bootstrap interval of a DS difference.
 """
 
 from __future__ import annotations
 
-from collections import defaultdict
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
 
-from plantrl.envs.events import how_it_ended
-
-COLLISION_FACTOR = {"pedestrian": 0.5, "vehicle": 0.6, "emergency": 0.6, "static": 0.65, "layout": 0.65}
-RULE_FACTOR = {"red_lights": 0.7, "stop_signs": 0.8, "scenario_timeouts": 0.7, "failed_to_yield": 0.7}
-COLLISION_CLASSES = ("vehicle", "pedestrian", "static")  # what collisions per km is reported by
-NDS_SCALE = 0.2
-
-
-def collision_class(other_class: str) -> str:
-    """The reporting class of a collision: emergency vehicles are vehicles, layout is static."""
-    return {"emergency": "vehicle", "layout": "static"}.get(other_class, other_class)
-
-
-@dataclass
-class RouteResult:
-    scenario: str
-    family: str
-    seed: int
-    route_length_m: float
-    driven_m: float
-    rc: float
-    is_: float
-    ds: float
-    nds: float
-    success: bool
-    collisions: dict[str, int]  # by reporting class, counted (ego moving)
-    standing_collisions: int
-    red_lights: int
-    stop_signs: int
-    failed_to_yield: int
-    scenario_timeouts: int
-    outside_lanes_pct: float
-    post_crash_m: list[float]
-    ended_by: str
-    sim_time_s: float
-    extra: dict[str, Any] = field(default_factory=dict)
-
-    def to_dict(self) -> dict[str, Any]:
-        d = asdict(self)
-        d["is"] = d.pop("is_")
-        return d
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> RouteResult:
-        d = dict(d)
-        d["is_"] = d.pop("is")
-        return cls(**d)
-
-
-def route_result(
-    scenario: str,
-    family: str,
-    seed: int,
-    steps: list[dict[str, Any]],
-    unstopped_crash_m: list[float] | None = None,
-) -> RouteResult:
-    """Score one episode from its per-decision ``info["events"]`` dicts.
-
-    ``unstopped_crash_m``: for collisions after which the ego never stopped, the distance it
-    drove from the impact to the end (``EventTracker.unstopped_crashes``).
-    """
-    if not steps:
-        raise ValueError(f"{scenario}/{seed}: an episode needs at least one step to be scored")
-    last = steps[-1]
-    length = float(last["route_length_m"])
-    rc = float(min(max(last["progress_pct"], 0.0), 100.0))
-    counted = [c for s in steps for c in s["collisions"] if not c["ego_standing"]]
-    standing = sum(1 for s in steps for c in s["collisions"] if c["ego_standing"])
-    counts: dict[str, int] = {}
-    by_factor: dict[float, int] = defaultdict(int)
-    for c in counted:
-        cls = collision_class(c["other_class"])
-        counts[cls] = counts.get(cls, 0) + 1
-        by_factor[COLLISION_FACTOR.get(c["other_class"], 0.65)] += 1
-    rules = {key: sum(len(s.get(key, [])) for s in steps) for key in RULE_FACTOR}
-    for key, n in rules.items():
-        if n:
-            by_factor[RULE_FACTOR[key]] += n
-    factors = sorted(by_factor.items())
-    outside = float(last["outside_lanes_pct"])
-    lane_factor = max(0.0, 1.0 - outside / 100.0)
-    is_ = float(np.prod([f**n for f, n in factors]) if factors else 1.0) * lane_factor
-    ds = rc * is_
-    km = rc / 100.0 * length / 1000.0
-    if km > 0:
-        nds = (
-            rc
-            * float(np.prod([(NDS_SCALE * f) ** (n / km) for f, n in factors]) if factors else 1.0)
-            * lane_factor
-        )
-    else:
-        nds = 0.0
-    post = [float(p["distance_m"]) for s in steps for p in s["post_crash_stops"]]
-    post += [float(d) for d in (unstopped_crash_m or [])]
-    ended = how_it_ended(last)
-    return RouteResult(
-        scenario=scenario,
-        family=family,
-        seed=seed,
-        route_length_m=length,
-        driven_m=float(sum(s["driven_m"] for s in steps)),
-        rc=rc,
-        is_=is_,
-        ds=ds,
-        nds=nds,
-        success=bool(last["completed"] and is_ >= 1.0 - 1e-12),
-        collisions=counts,
-        standing_collisions=standing,
-        outside_lanes_pct=outside,
-        post_crash_m=post,
-        ended_by=ended,
-        sim_time_s=float(last["t"]),
-        red_lights=rules["red_lights"],
-        stop_signs=rules["stop_signs"],
-        failed_to_yield=rules["failed_to_yield"],
-        scenario_timeouts=rules["scenario_timeouts"],
-    )
+from plantrl.envs.scoring import COLLISION_CLASSES, RouteResult
 
 
 def summarise(results: list[RouteResult]) -> dict[str, Any]:

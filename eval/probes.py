@@ -26,12 +26,15 @@ from typing import Any
 import numpy as np
 
 from plantrl import atomic
+from plantrl.envs.env import PlanTDrivingEnv
+from plantrl.envs.geometry import to_world
 from plantrl.envs.perturb import (
     IDENTITY,
     SWEEPS,
     Perturbation,
     Selector,
     add_actor,
+    apply_to_env,
     move,
     place_ego_before,
     remove,
@@ -39,7 +42,9 @@ from plantrl.envs.perturb import (
     set_speed_limit,
 )
 from plantrl.envs.plan import Plan
+from plantrl.envs.render import draw_world
 from plantrl.envs.suites import SPLIT_BASE, get_suite
+from plantrl.policies.drivers import make_driver
 
 SNAPSHOT_AT = 40  # decision pictured in closed-loop probes (10 s in)
 CRUISE = 0.72 * 50 / 3.6  # m/s: the expert's cruise at 50 km/h (ExpertConfig.cruise_factor)
@@ -111,7 +116,6 @@ def _driver_plan(driver: Any, env: Any, obs: dict[str, Any]) -> tuple[Plan, np.n
 
 
 def open_loop_frame(driver: Any, family: str, seed: int, perturbation: Perturbation) -> Frame:
-    from plantrl.envs.env import PlanTDrivingEnv
 
     env = PlanTDrivingEnv({"scenario": family})
     obs, _ = env.reset(seed=seed, options={"perturbation": perturbation + set_ego_speed(CRUISE)})
@@ -131,7 +135,6 @@ def episode(
     """One closed-loop episode: the env at its end, the events per decision, what
     ``on_step(env, plan)`` returned after every decision, and a picture of decision
     ``snapshot_at`` (its plan drawn, objects shaded by attention for PlanT drivers)."""
-    from plantrl.envs.env import PlanTDrivingEnv
 
     env = PlanTDrivingEnv({"scenario": family})
     obs, _ = env.reset(seed=seed, options={"perturbation": perturbation})
@@ -197,7 +200,6 @@ def _obstacle_position(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
 
 def _clear_of(plan: Plan, world: Any, boxes: np.ndarray) -> tuple[bool | None, float]:
     """Whether the path (widened by the ego's half width) clears every box it reaches."""
-    from plantrl.envs.geometry import to_world
 
     e = world.ego
     path = to_world(plan.path, world.actors.position[e], float(world.actors.heading[e]))
@@ -353,7 +355,6 @@ class _CrashInjector:
         self.speed_after: list[float] = []
 
     def __call__(self, env: Any, plan: Plan) -> None:
-        from plantrl.envs.perturb import apply_to_env
 
         w = env.world
         v = float(w.actors.speed[w.ego])
@@ -570,8 +571,6 @@ PROBES: dict[str, Probe] = {
 def run_probe(
     name: str, driver_specs: list[str], out: Path, seeds: int | None = None, frames: int = 3
 ) -> dict:
-    from plantrl.eval.drivers import make_driver
-
     if name not in PROBES:
         raise ValueError(f"unknown probe {name!r}; known: {list(PROBES)}")
     probe = PROBES[name]
@@ -666,8 +665,6 @@ def frame_png(f: Frame, title: str) -> bytes:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from plantrl.envs.render import draw_world
 
     world = f.env.world
     f.env.executor.set_plan(f.plan, world.actors.position[world.ego], float(world.actors.heading[world.ego]))

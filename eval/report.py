@@ -21,8 +21,9 @@ from pathlib import Path
 from typing import Any
 
 from plantrl import atomic
-from plantrl.eval.benchmark import read_routes
+from plantrl.eval.closed_loop import read_routes
 from plantrl.eval.metrics import paired_bootstrap
+from plantrl.eval.probes import PROBES
 
 REFERENCE = ("expert", "lane-follower")
 
@@ -175,8 +176,6 @@ def verdict(probe: dict[str, Any]) -> str:
 
 
 def probes_section(probe_dir: Path, out_dir: Path) -> list[str]:
-    from plantrl.eval.probes import PROBES
-
     lines = ["## Probes: the paper's analyses", ""]
     for name in PROBES:
         path = Path(probe_dir) / name / "probe.json"

@@ -19,7 +19,7 @@ import numpy as np
 
 from plantrl import atomic
 from plantrl.envs.actors import ObjectClass
-from plantrl.eval.benchmark import episode
+from plantrl.eval.closed_loop import episode
 
 NEAREST = 3  # object tokens per row (the observation sorts them nearest first)
 COLUMNS = ("t", "offset_m", "speed", "target_speed", "collided", "progress_m", "nearest", "collisions")

@@ -1,1 +1,2 @@
-"""The privileged expert, expert data collection and (next) behaviour cloning."""
+"""Imitation: expert data collection (``collect.py``), behaviour cloning (``bc.py``) and
+DAgger rounds (``dagger.py``)."""

@@ -6,7 +6,7 @@
 - AdamW (betas 0.9 / 0.95, weight decay 0.1), batch 128, gradient clip 1.0, the learning
   rate x0.1 over the last 1/30 of the steps. The lr is 1e-3, not the paper's 1e-4: that is
   set for about 117k steps, and 30 minutes on 2 cores give about 4k. At 1e-4 the `cpu` model
-  underfits (docs/plant.md, "The learning rate");
+  underfits (docs/plant.md);
 - recovery augmentation in the loader: with probability 0.5 the ego frame is shifted
   laterally (uniform +-1 m) and rotated (uniform +-5 deg); tokens and labels move with it,
   and so does the map raster of a map-token model (resampled, nearest pixel; what the shift
@@ -45,7 +45,7 @@ from plantrl import atomic
 from plantrl.envs.observation import MAP_RESOLUTION
 from plantrl.il_pretrain.collect import load_shards
 from plantrl.policies import checkpoint
-from plantrl.policies.plant import FORECAST_BINS, SPEED_BINS, PlanT, preset, trim_padding
+from plantrl.policies.plant import FORECAST_BINS, SPEED_BINS, PlanT, model_preset, trim_padding
 
 INPUTS = ("objects", "object_class", "route", "speed_limit")
 MAP = "map"  # an optional input: datasets collected with --map-raster
@@ -54,27 +54,29 @@ LABELS = ("waypoints", "path", "target_speed", "forecast", "forecast_mask")
 
 @dataclass(frozen=True)
 class BCConfig:
-    preset: str = "cpu"
+    """Behaviour cloning of PlanT 2.0; "the paper's" marks the PlanT 2.0 recipe's values."""
+
+    model_preset: str = "cpu"  # policies.plant.MODEL_PRESETS: the size meant for a 2-core CPU
     lr: float = 1e-3  # the paper's 1e-4 underfits the steps a 30-minute budget allows
-    betas: tuple[float, float] = (0.9, 0.95)
-    weight_decay: float = 0.1
-    batch_size: int = 128
-    grad_clip: float = 1.0
+    betas: tuple[float, float] = (0.9, 0.95)  # the paper's AdamW
+    weight_decay: float = 0.1  # the paper's
+    batch_size: int = 128  # the paper's
+    grad_clip: float = 1.0  # the paper's
     epochs: int | None = None  # None: as many as fit in the time budget
-    budget_min: float = 25.0
+    budget_min: float = 25.0  # wall minutes, loading included (``steps`` fixes the count instead)
     # Exact optimizer steps, over epochs and the budget. The budget's step count comes from
     # timing a few steps, so the same run may get 3 epochs or 4; fixed steps compare runs.
     steps: int | None = None
-    augment_prob: float = 0.5
-    shift_m: float = 1.0
-    yaw_deg: float = 5.0
-    w_waypoints: float = 1.0
+    augment_prob: float = 0.5  # the paper's recovery augmentation: half the samples moved
+    shift_m: float = 1.0  # lateral shift, uniform in +-1 m (the paper's)
+    yaw_deg: float = 5.0  # rotation, uniform in +-5 deg (the paper's)
+    w_waypoints: float = 1.0  # loss weights: the paper's L1 x1 waypoints, x5 path, CE x1
     w_path: float = 5.0
     w_speed: float = 1.0
     w_forecast: float = 1.0
-    val_fraction: float = 0.1
+    val_fraction: float = 0.1  # of the routes (not samples), so validation frames are unseen scenes
     seed: int = 0
-    threads: int = 2
+    threads: int = 2  # torch threads: the machine's 2 cores
 
     def __post_init__(self) -> None:
         counts = [self.batch_size] + [n for n in (self.epochs, self.steps) if n is not None]
@@ -247,7 +249,7 @@ def train_bc(
     with atomic.hold(run_dir):  # creates it
         data_dirs = [Path(d) for d in (data_dir if isinstance(data_dir, list) else [data_dir])]
         data_key = " ".join(map(str, data_dirs))
-        model_cfg = preset(cfg.preset, **(model_overrides or {}))
+        model_cfg = model_preset(cfg.model_preset, **(model_overrides or {}))
         init_state = None
         if init is not None:
             init_model, _ = checkpoint.load(Path(init), expect=model_cfg)

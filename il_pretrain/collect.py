@@ -54,10 +54,16 @@ from tqdm import tqdm
 
 from plantrl import atomic
 from plantrl.envs.controllers import N_WAYPOINTS
+from plantrl.envs.env import PlanTDrivingEnv
 from plantrl.envs.geometry import to_ego, wrap_angle
+from plantrl.envs.observation import map_raster as render_map
+from plantrl.envs.observation import token_rows
+from plantrl.envs.scenario import load
+from plantrl.envs.scoring import route_result
 from plantrl.envs.suites import get_suite
-from plantrl.eval.metrics import route_result
 from plantrl.parallel import run_jobs
+from plantrl.policies.drivers import PlanTDriver
+from plantrl.policies.expert import Expert, ExpertConfig
 
 FORMAT_VERSION = 2  # 2: launch frames dropped
 LAUNCH_FRACTION = 0.9
@@ -76,12 +82,6 @@ def collect_route(
     Without ``learner`` the expert drives. With ``learner`` (a PlanT checkpoint) the learner
     drives and the expert labels the states it reaches (DAgger). ``map_raster`` also records
     each sample's map raster."""
-    from plantrl.envs.env import PlanTDrivingEnv
-    from plantrl.envs.observation import map_raster as render_map
-    from plantrl.envs.observation import token_rows
-    from plantrl.envs.scenario import load
-    from plantrl.eval.drivers import PlanTDriver
-    from plantrl.il_pretrain.expert import Expert, ExpertConfig
 
     config = {"scenario": scenario}
     env = PlanTDrivingEnv(config)

@@ -36,18 +36,18 @@ from typing import Any
 from plantrl import atomic
 from plantrl.il_pretrain.bc import BCConfig, train_bc
 from plantrl.il_pretrain.collect import collect
-from plantrl.policies.plant import preset
+from plantrl.policies.plant import model_preset
 
 
 @dataclass(frozen=True)
 class DAggerConfig:
-    rounds: int = 2
-    budget_min: float = 30.0  # training minutes over all stages
+    rounds: int = 2  # one round fewer scores lower (docs/plant.md, "Alternatives measured")
+    budget_min: float = 30.0  # training minutes over all stages; its rollouts come on top
     first_share: float = 0.4  # of the budget for BC on the expert data alone (all of it with 0 rounds)
-    suite: str = "short"
+    suite: str = "short"  # the routes the learner drives: the expert data's own suite and split
     split: str = "train"
     routes: int | None = None  # the first N routes of the split per round (None: all)
-    workers: int = 2
+    workers: int = 2  # rollout processes: one per core
     # Optimizer steps per stage (BC, then each round) instead of the timed budget, to repeat
     # a run's step counts (its dagger.json lists them) on another seed or base.
     stage_steps: tuple[int, ...] = ()
@@ -93,7 +93,7 @@ def train_dagger(
         spent = {(s["round"], key): s[key] for s in earlier for key in ("collect_s", "train_s") if key in s}
         datasets = [Path(expert_data)]
         # a map-token model reads rasters, so its rounds record them as its expert data does
-        map_raster = preset(bc.preset, **(model_overrides or {})).map_token
+        map_raster = model_preset(bc.model_preset, **(model_overrides or {})).map_token
         trained_s = 0.0  # by the stages before this one
         for k in range(cfg.rounds + 1):
             budget = cfg.stage_budget(k, trained_s / 60)

@@ -79,8 +79,7 @@ def load(path: Path, expect: ModelConfig | None = None) -> tuple[PlanT, dict[str
 def average(paths: list[Path]) -> PlanT:
     """The PlanT whose weights are the mean of these checkpoints' (a "model soup"): all
     must share one model config; integer tensors, if any, must be equal. Meant for PPO runs
-    from one starting model, which stay within about 0.1 % of its weights (docs/ppo.md,
-    "Averaging the weights of runs")."""
+    from one starting model, which stay within about 0.1 % of its weights (docs/ppo.md)."""
     if not paths:
         raise ValueError("average: no checkpoints given")
     first, _ = load(paths[0])

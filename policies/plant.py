@@ -75,8 +75,7 @@ class ModelConfig:
     map_width: int = 32  # channels of the map encoder's first stage (ResNet-18: 64)
     forecast: bool = True
     # What the path head's points are added to (PATH_BASES): nothing (the paper's head), the
-    # route centreline, or the route's shape moved to start at the ego. See docs/plant.md,
-    # "What the path head adds to".
+    # route centreline, or the route's shape moved to start at the ego. See docs/plant.md.
     path_base: str = "none"
     # The objects the model may see (envs.observation.OBJECT_RANGES). The env always sends
     # PlanT 2.0's ellipse; "circle30" masks every token beyond 30 m, for the paper's
@@ -117,7 +116,7 @@ class ModelConfig:
         return self.representation in ("WPS", "P+WP")
 
 
-PRESETS = {
+MODEL_PRESETS = {
     "tiny": ModelConfig(hidden=32, layers=2, heads=2, ffn=64, dropout=0.0),
     "cpu": ModelConfig(hidden=128, layers=4, heads=4, ffn=512),
     "quick": ModelConfig(hidden=64, layers=2, heads=4, ffn=256),
@@ -126,10 +125,10 @@ PRESETS = {
 }
 
 
-def preset(name: str, **overrides: object) -> ModelConfig:
-    if name not in PRESETS:
-        raise ValueError(f"unknown model preset {name!r}; known: {sorted(PRESETS)}")
-    return dataclasses.replace(PRESETS[name], **overrides)  # type: ignore[arg-type]
+def model_preset(name: str, **overrides: object) -> ModelConfig:
+    if name not in MODEL_PRESETS:
+        raise ValueError(f"unknown model preset {name!r}; known: {sorted(MODEL_PRESETS)}")
+    return dataclasses.replace(MODEL_PRESETS[name], **overrides)  # type: ignore[arg-type]
 
 
 class Block(nn.Module):
@@ -401,7 +400,7 @@ def crash_adjusted(waypoints: torch.Tensor, collided: torch.Tensor, speed_map: t
     Why two numbers: a gain alone (a factor) did not learn to stop in 30 720 decisions, and
     an offset alone leaves a fast plan driving (-6 m/s turns 10 m/s into 4). Together, a
     negative offset brings every plan below some speed to exactly 0 and the gain slows the
-    rest (docs/ppo.md, "Seeing the crash"). A scale rather than a shift of the waypoints, so
+    rest (docs/ppo.md). A scale rather than a shift of the waypoints, so
     that a stop puts them all at the ego instead of reversing a plan, which the controller
     would read as speed. The path is left as it is: steering does not change. At
     ``speed_map == (0, 0)`` the result is the input, bit for bit."""

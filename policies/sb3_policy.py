@@ -11,7 +11,7 @@
   privileged keys the actor never reads (ego speed, time since the last collision,
   remaining route), into a small MLP. No value-loss gradient can reach the actor. The value
   token makes the critic's sequence about a third as long as the actor's, which is most of
-  what took PPO past twice the reference's decisions/s (docs/ppo.md, "Throughput").
+  what took PPO past twice the reference's decisions/s (docs/ppo.md).
 - Crash response (``ModelConfig.crash_response``, on by default in fine-tuning): the actor
   reads the ``collided`` observation through two learned numbers, an affine map of the
   target speed while the ego has not stopped since a crash (``plant.crash_adjusted``). It
@@ -50,6 +50,7 @@ from stable_baselines3.common.policies import ActorCriticPolicy
 from torch import nn
 
 from plantrl.envs.controllers import N_PATH, N_WAYPOINTS, WAYPOINT_DT
+from plantrl.policies import checkpoint
 from plantrl.policies.plant import INPUT_KEYS, ModelConfig, PlanT, collided_rows, plan_vector, trim_padding
 
 SAMPLERS = ("plan", "speed_lateral")
@@ -267,7 +268,6 @@ class PlanTPolicy(ActorCriticPolicy):
         """``policy_kwargs`` for PPO that build this policy from a PlanT checkpoint;
         ``crash_response`` (None: as the checkpoint has it) adds or drops the model's learned
         reaction to ``collided`` (it starts at no reaction)."""
-        from plantrl.policies import checkpoint
 
         model, _ = checkpoint.load(path)
         config = dataclasses.asdict(model.cfg)

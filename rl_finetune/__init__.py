@@ -1,1 +1,2 @@
-"""Reward terms and PPO fine-tuning (not built yet)."""
+"""PPO fine-tuning of a BC PlanT: reward terms, the env over a suite split, one PPO run,
+several runs at once and their weight soup, and the ``finetune`` entry point."""

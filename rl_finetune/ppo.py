@@ -30,11 +30,9 @@ would set one for all); (4) a baseline of its own for the post-crash rows
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import os
 import time
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -49,194 +47,13 @@ from torch.nn import functional as F
 from tqdm import tqdm
 
 from plantrl import atomic
+from plantrl.eval.closed_loop import evaluate
 from plantrl.policies import checkpoint
 from plantrl.policies.plant import ModelConfig, PlanT, collided_rows
-from plantrl.policies.sb3_policy import CRITIC_TOKENS, SAMPLERS, PlanTPolicy, parameter_drift
-from plantrl.rl_finetune.rewards import TERMS, RewardConfig
+from plantrl.policies.sb3_policy import PlanTPolicy, parameter_drift
+from plantrl.rl_finetune.finetune_config import FinetuneConfig
+from plantrl.rl_finetune.rewards import TERMS
 from plantrl.rl_finetune.suite_env import make_env
-
-SOUPS = ("greedy", "uniform")
-
-
-@dataclass(frozen=True)
-class FinetuneConfig:
-    suite: str = "short"
-    split: str = "train"
-    eval_split: str = "val"
-    # PPO env steps, one per 0.25 s decision: 180 iterations, 22 to 30 min on 2 cores alone.
-    # The defaults before bb2c962 (a third of it, no crash baseline) left post-crash driving
-    # above the issue's bar in each of three seeds (docs/ppo.md, "The defaults from bb2c962")
-    total_decisions: int = 92_160
-    n_envs: int = 4
-    vec_env: str = "subproc"  # "subproc" or "dummy"
-    n_steps: int = 128  # per env and iteration
-    # 2 epochs of 256: the update costs about twice the rollout already (docs/ppo.md)
-    batch_size: int = 256
-    n_epochs: int = 2
-    gamma: float = 0.99
-    gae_lambda: float = 0.95
-    clip_range: float = 0.2
-    # the actor's, linearly to 0 over the run. 3e-5 gave first updates with approx_kl 0.5 and
-    # a falling eval DS (docs/ppo.md); 1e-5 with target_kl keeps the steps small
-    lr: float = 1e-5
-    critic_lr_scale: float = 10.0
-    max_grad_norm: float = 0.5
-    vf_coef: float = 0.5
-    ent_coef: float = 0.0
-    target_kl: float | None = 0.02  # SB3's early stop of an update (None: off)
-    sampler: str = "speed_lateral"
-    # What the critic reads its encoder through (policies/sb3_policy.py): "value", one
-    # learned token, or "plan", the plan's 28 query tokens pooled (the earlier default;
-    # PPO runs about a quarter slower with it, docs/ppo.md "Throughput")
-    critic_token: str = "value"
-    # None: per sampler. "plan": -2 (0.14 m per plan number, about 0.8 m/s on the target
-    # speed); "speed_lateral": -1 (0.37 m/s and 0.37 m), of the same order where it matters
-    log_std_init: float | None = None
-    critic_warmup_iters: int = 5
-    bc_coef: float = 1.0
-    # None: over the whole run. A seed at three times the budget whose regulariser was gone
-    # after the first third fell apart late; with it over the whole run it did not
-    # (docs/ppo.md, "Three times the budget")
-    bc_decay_iters: int | None = None
-    # The actor's learned reaction to ``collided`` (ModelConfig.crash_response): two
-    # numbers, an affine map of the target speed after a crash, from the identity. Their own
-    # learning rate (held, see ``hold_crash_lr``): the actor's 1e-5 would hardly move them.
-    # On by default: over three seeds it cut post-crash driving to 5, 30 and 3 % of IL's,
-    # where PPO without it left it at 95 to 137 % (docs/ppo.md, "Seeing the crash").
-    crash_response: bool = True
-    crash_lr: float = 0.2
-    # Hold the crash response's learning rate at ``crash_lr`` while the others decay. Why:
-    # in a seed where the map first drifted the wrong way, the decaying rate ran out before
-    # the stop was learned (post-crash driving 30 % of IL's); held, the same seed learned it
-    # (3 %). Where the map has learned a stop it no longer moves, held or not: the clipped
-    # target speed leaves it no gradient (docs/ppo.md, "The defaults (since 3d99d02)")
-    hold_crash_lr: bool = True
-    # m/s: the spread of the sampled target speed while the ego has not stopped since a
-    # crash (the speed_lateral sampler; fixed, not learned). 0: the log-std's, as elsewhere
-    crash_speed_std: float = 3.0
-    # Subtract, within each minibatch, the mean advantage of its post-crash rows from theirs
-    # (``centred_within_crashes``). With it the map learned to stop in every seed tried; at
-    # a third of the budget DS fell below IL + 3 (docs/ppo.md, "A baseline for the
-    # post-crash rows"), at the full budget it did not ("The defaults").
-    crash_baseline: bool = True
-    # The post-crash rows' policy gradient reaches the crash response's two numbers (and the
-    # log-std) only, not the planner's weights (``PlanT.forward``). Why: those rows are few
-    # and their advantages noisy, and where the map learned to stop, DS fell in families
-    # whose collisions are not the issue. Off: in the one run so far it cost DS (docs/ppo.md,
-    # "Post-crash rows train the response only"). Needs the crash response.
-    isolate_crash_rows: bool = False
-    eval_every: int = 15  # iterations; 0: never. 12 evaluations over the default run
-    eval_routes: int = 22  # the first routes of the eval split (2 per short family)
-    eval_workers: int = 2
-    torch_threads: int = 2  # per run: three runs at once share 2 cores (measured so)
-    # One PPO run per seed. Several: trained at once, the result is a mean of their
-    # weights (``soup`` below, rl_finetune/averaged.py). Why three by default: runs from one
-    # starting model end far apart (collisions 38 to 76 % of IL's over four seeds from one
-    # model), and the mean of three runs' weights drove better than the runs themselves did
-    # on average, in each of three starting models (docs/ppo.md, "Three runs and the mean of
-    # their weights"). Three runs at once take 49 to 57 min on 2 cores otherwise idle. One seed:
-    # a single run written into ``out`` itself (the layout of every run before).
-    seeds: tuple[int, ...] = (10, 11, 12)
-    # How several runs make ``model.pt`` (rl_finetune/averaged.py). "greedy" (Wortsman et al.,
-    # 2022): every run scored closed-loop on all routes of ``eval_split``, then, best first,
-    # a run joins the weight mean if the mean with it scores at least the DS without it.
-    # "uniform": the mean of all runs (the default from eb87891 to this field). Why greedy:
-    # from each of three starting models the 66 validation routes put first the run that was
-    # best on test too, and the greedy soup met all four bars of the PPO issue from each,
-    # where the uniform mean missed the collision bar from one (59 % of IL's), dragged by a
-    # run that learned the crash stop late (docs/ppo.md, "The greedy soup").
-    # Costs three to five evaluations of the validation split: 2 min 44 s to 3 min 1 s here.
-    # May change on a finished folder: the same command with another soup remakes model.pt.
-    soup: str = "greedy"
-    reward: RewardConfig = dataclasses.field(default_factory=RewardConfig)
-
-    def __post_init__(self) -> None:
-        seeds = (self.seeds,) if isinstance(self.seeds, int) else tuple(self.seeds)
-        object.__setattr__(self, "seeds", seeds)  # a list from JSON or --set, kept hashable
-        if not seeds or len(set(seeds)) != len(seeds) or not all(isinstance(s, int) for s in seeds):
-            raise ValueError(f"FinetuneConfig.seeds must be distinct integers, at least one, got {seeds!r}")
-        if self.soup not in SOUPS:
-            raise ValueError(f"FinetuneConfig.soup must be one of {SOUPS}, got {self.soup!r}")
-        if self.vec_env not in ("subproc", "dummy"):
-            raise ValueError(f"FinetuneConfig.vec_env must be 'subproc' or 'dummy', got {self.vec_env!r}")
-        for name in ("total_decisions", "n_envs", "n_steps", "batch_size", "n_epochs"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"FinetuneConfig.{name} must be >= 1, got {getattr(self, name)}")
-        if (self.n_steps * self.n_envs) % self.batch_size:
-            raise ValueError(
-                f"FinetuneConfig: n_steps x n_envs ({self.n_steps * self.n_envs}) must be a multiple "
-                f"of batch_size ({self.batch_size})"
-            )
-        if self.lr <= 0 or self.crash_lr < 0 or self.crash_speed_std < 0:
-            raise ValueError(
-                f"FinetuneConfig: lr must be > 0, crash_lr and crash_speed_std >= 0, got {self.lr}, "
-                f"{self.crash_lr} and {self.crash_speed_std}"
-            )
-        if self.sampler not in SAMPLERS:
-            raise ValueError(f"FinetuneConfig.sampler must be one of {SAMPLERS}, got {self.sampler!r}")
-        if self.critic_token not in CRITIC_TOKENS:
-            raise ValueError(
-                f"FinetuneConfig.critic_token must be one of {CRITIC_TOKENS}, got {self.critic_token!r}"
-            )
-        if self.split == "probe" or self.eval_split == "probe":
-            raise ValueError("probe seeds are for the insight probes only")
-        if (self.isolate_crash_rows or self.crash_baseline) and not self.crash_response:
-            raise ValueError(
-                "FinetuneConfig: isolate_crash_rows and crash_baseline (on by default) need "
-                "crash_response; with crash_response=false set crash_baseline=false too"
-            )
-        if self.bc_decay_iters is not None and self.bc_decay_iters < 1:
-            raise ValueError(f"FinetuneConfig.bc_decay_iters must be >= 1 or None, got {self.bc_decay_iters}")
-
-    @property
-    def seed(self) -> int:
-        """The seed of a single run (one of ``seeds``, see ``member``)."""
-        if len(self.seeds) != 1:
-            raise ValueError(f"FinetuneConfig: the seeds {self.seeds} make several runs, not one")
-        return self.seeds[0]
-
-    def member(self, seed: int) -> FinetuneConfig:
-        """The config of the single run with this seed."""
-        return dataclasses.replace(self, seeds=(seed,))
-
-    @property
-    def iterations(self) -> int:
-        """PPO iterations of the run (rollout and update), the last one possibly partial."""
-        return -(-self.total_decisions // (self.n_steps * self.n_envs))
-
-    @property
-    def resolved_bc_decay_iters(self) -> int:
-        return self.bc_decay_iters if self.bc_decay_iters is not None else self.iterations
-
-    @property
-    def resolved_log_std_init(self) -> float:
-        if self.log_std_init is not None:
-            return self.log_std_init
-        return {"plan": -2.0, "speed_lateral": -1.0}[self.sampler]
-
-    def policy_kwargs(self, init: Path) -> dict[str, Any]:
-        """PPO's ``policy_kwargs``: ``PlanTPolicy`` built from the checkpoint ``init`` with
-        this config's sampler, log-std, crash response and critic."""
-        return PlanTPolicy.kwargs_from_checkpoint(
-            init,
-            sampler=self.sampler,
-            log_std_init=self.resolved_log_std_init,
-            crash_response=self.crash_response,
-            crash_speed_std=self.crash_speed_std,
-            critic_token=self.critic_token,
-            isolate_crash_rows=self.isolate_crash_rows,
-        )
-
-    def to_dict(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> FinetuneConfig:
-        d = dict(d)
-        d["reward"] = RewardConfig(**d.get("reward", {}))
-        if "seed" in d:  # a run's config.json from before ``seeds``: one run
-            d["seeds"] = (d.pop("seed"),)
-        return cls(**d)
 
 
 def centred_within_crashes(adv: torch.Tensor, obs: dict[str, torch.Tensor]) -> torch.Tensor:
@@ -451,8 +268,6 @@ def export(policy: PlanTPolicy, path: Path, meta: dict[str, Any]) -> Path:
 def evaluate_policy_file(
     out: Path, iteration: int, suite: str, split: str, routes: int, workers: int
 ) -> dict[str, Any]:
-    from plantrl.eval.benchmark import evaluate
-
     ckpt = out / "checkpoints" / f"iter_{iteration:04d}.pt"
     ckpt.parent.mkdir(parents=True, exist_ok=True)
     atomic.write_bytes(ckpt, (out / "model.pt").read_bytes())
@@ -470,16 +285,6 @@ def make_vec_env(cfg: FinetuneConfig) -> VecEnv:
     if cfg.vec_env == "subproc" and cfg.n_envs > 1:
         return SubprocVecEnv(fns, start_method="spawn")
     return DummyVecEnv(fns)
-
-
-def finetune(init: Path, out: Path, cfg: FinetuneConfig, progress_bar: bool = True) -> dict[str, Any]:
-    """Run (or resume) PPO fine-tuning; returns the run's summary. Several ``cfg.seeds``:
-    one run per seed, all at once, and a mean of their weights (``rl_finetune/averaged.py``)."""
-    if len(cfg.seeds) > 1:
-        from plantrl.rl_finetune.averaged import finetune_averaged  # it runs finetune_run per seed
-
-        return finetune_averaged(init, out, cfg, progress_bar)
-    return finetune_run(init, out, cfg, progress_bar)
 
 
 def start_run_folder(init: Path, out: Path, cfg: FinetuneConfig) -> Path:

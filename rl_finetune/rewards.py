@@ -38,7 +38,7 @@ import gymnasium as gym
 import numpy as np
 
 from plantrl.envs.plan import Plan
-from plantrl.eval.metrics import collision_class
+from plantrl.envs.scoring import collision_class
 
 IMPACT_SCALE = 5.0  # m/s
 TERMS = (
@@ -58,10 +58,9 @@ TERMS = (
 # Scaled so a 250 m route earns 2.5: returns stay near 1, where a fresh value head can
 # follow them within the critic warm-up. A 5 m/s vehicle impact costs as much as 400 m of
 # progress; a metre driven on after a crash ten times what a metre of progress earns. Braking
-# by 2 m/s after a crash (about what one decision of braking does) earns 0.2. The collision
-# weights were half these until 3d99d02: doubled, with the crash learning rate held, they
-# cut collisions in all three seeds against their earlier runs, and the stop after a crash
-# was learned in all three (docs/ppo.md, "The defaults (since 3d99d02)")
+# by 2 m/s after a crash (about what one decision of braking does) earns 0.2. Half these
+# collision weights left more collisions in each of three seeds (docs/ppo.md, "Alternatives
+# measured").
 DEFAULT_WEIGHTS = {
     "progress": 0.01,
     "collision_vehicle": -2.0,

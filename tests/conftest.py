@@ -16,9 +16,9 @@ def tiny_plant_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     import torch
 
     from plantrl.policies import checkpoint
-    from plantrl.policies.plant import PlanT, preset
+    from plantrl.policies.plant import PlanT, model_preset
 
     torch.manual_seed(0)
     run = tmp_path_factory.mktemp("tiny_plant")
-    checkpoint.save(run / "model.pt", PlanT(preset("tiny")))
+    checkpoint.save(run / "model.pt", PlanT(model_preset("tiny")))
     return run

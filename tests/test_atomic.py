@@ -31,6 +31,7 @@ def test_a_second_holder_is_refused_while_the_first_holds(tmp_path: Path) -> Non
         pass
 
 
+@pytest.mark.slow
 def test_a_killed_holder_leaves_no_stale_lock(tmp_path: Path) -> None:
     folder = tmp_path / "run"
     holder = subprocess.Popen([sys.executable, "-c", HOLDER, str(folder)], stdout=subprocess.PIPE, text=True)
@@ -47,26 +48,27 @@ def test_a_killed_holder_leaves_no_stale_lock(tmp_path: Path) -> None:
 
 
 def _writers(folder: Path) -> dict[str, Callable[[], object]]:
-    from plantrl.eval.benchmark import evaluate
+    from plantrl.eval.closed_loop import evaluate
     from plantrl.il_pretrain.bc import BCConfig, train_bc
     from plantrl.il_pretrain.collect import collect
     from plantrl.il_pretrain.dagger import DAggerConfig, train_dagger
-    from plantrl.rl_finetune.averaged import finetune_averaged
-    from plantrl.rl_finetune.ppo import FinetuneConfig, finetune_run
+    from plantrl.rl_finetune.finetune_config import FinetuneConfig
+    from plantrl.rl_finetune.ppo import finetune_run
+    from plantrl.rl_finetune.soup import finetune_several
 
     missing = folder.parent / "missing"  # every writer must refuse before it reads its inputs
     return {
         "evaluate": lambda: evaluate("expert", "short", "test", folder, limit=1),
         "collect": lambda: collect("short", "train", folder, limit=1),
-        "train_bc": lambda: train_bc(missing, folder, BCConfig(preset="tiny")),
-        "train_dagger": lambda: train_dagger(missing, folder, BCConfig(preset="tiny"), DAggerConfig()),
+        "train_bc": lambda: train_bc(missing, folder, BCConfig(model_preset="tiny")),
+        "train_dagger": lambda: train_dagger(missing, folder, BCConfig(model_preset="tiny"), DAggerConfig()),
         "finetune_run": lambda: finetune_run(missing, folder, FinetuneConfig(seeds=(0,))),
-        "finetune_averaged": lambda: finetune_averaged(missing, folder, FinetuneConfig(seeds=(0, 1))),
+        "finetune_several": lambda: finetune_several(missing, folder, FinetuneConfig(seeds=(0, 1))),
     }
 
 
 @pytest.mark.parametrize(
-    "writer", ["evaluate", "collect", "train_bc", "train_dagger", "finetune_run", "finetune_averaged"]
+    "writer", ["evaluate", "collect", "train_bc", "train_dagger", "finetune_run", "finetune_several"]
 )
 def test_every_run_writer_refuses_a_held_folder(tmp_path: Path, writer: str) -> None:
     folder = tmp_path / "run"

@@ -106,18 +106,20 @@ def test_finetune_probe_and_report_refuse_bad_input_clearly(
     def finetune_with(setting: str) -> int:
         return main(["finetune", "--init", str(tmp_path), "--out", str(tmp_path / "o"), "--set", setting])
 
-    with pytest.raises(SystemExit, match="unknown FinetuneConfig fields \\['n_env'\\]"):
-        finetune_with("n_env=3")
-    with pytest.raises(SystemExit, match="unknown reward terms \\['postcrash'\\]"):
-        finetune_with("reward.postcrash=-1")
-    with pytest.raises(SystemExit, match="must be a number"):
-        finetune_with("reward.post_crash=x")
+    assert finetune_with("n_env=3") == 2
+    assert "FinetuneConfig: unknown key(s) ['n_env']" in capsys.readouterr().err
+    assert finetune_with("reward.postcrash=-1") == 2
+    assert "FinetuneConfig.reward.weights: unknown reward terms ['postcrash']" in capsys.readouterr().err
+    assert finetune_with("reward.post_crash=x") == 2
+    assert "FinetuneConfig.reward.weights['post_crash']: expected a number" in capsys.readouterr().err
+    assert finetune_with("n_envs") == 2
+    assert "expected KEY=VALUE" in capsys.readouterr().err
     assert main(["finetune", "--init", str(tmp_path / "nothing"), "--out", str(tmp_path / "o")]) == 2
     assert "no PlanT checkpoint" in capsys.readouterr().err
     assert finetune_with("seed=3") == 2  # the commands from before ``seeds``: one run, config accepted
     assert "no PlanT checkpoint" in capsys.readouterr().err
     assert main(["finetune", "--init", str(tmp_path), "--out", str(tmp_path / "o"), "--seeds", "1,1"]) == 2
-    assert "seeds must be distinct integers" in capsys.readouterr().err
+    assert "FinetuneConfig.seeds: must be distinct integers" in capsys.readouterr().err
     assert main(["probe", "obstacle_teleport", "--driver", "expert", "--out", str(tmp_path)]) == 2
     assert "unknown probe 'obstacle_teleport'" in capsys.readouterr().err
     assert main(["report", str(tmp_path / "missing"), "--out", str(tmp_path / "r.md")]) == 2
@@ -125,6 +127,7 @@ def test_finetune_probe_and_report_refuse_bad_input_clearly(
     assert main(["evaluate", "--driver", "ppo-typo:x", "--out", str(tmp_path / "e")]) == 2
 
 
+@pytest.mark.slow
 def test_train_bc_and_dagger_take_the_learning_rate(tmp_path: Path) -> None:
     from plantrl.il_pretrain.bc import BCConfig
 
@@ -143,6 +146,7 @@ def test_train_bc_and_dagger_take_the_learning_rate(tmp_path: Path) -> None:
     assert not (tmp_path / "bc3").exists()
 
 
+@pytest.mark.slow
 def test_collect_map_raster_and_train_bc_map_token_make_a_map_model(tmp_path: Path) -> None:
     from plantrl.policies import checkpoint
 
@@ -152,3 +156,12 @@ def test_collect_map_raster_and_train_bc_map_token_make_a_map_model(tmp_path: Pa
     assert main([*args, "--map-token", "--map-width", "8"]) == 0
     model, _ = checkpoint.load(run / "model.pt")
     assert model.cfg.map_token and model.cfg.map_width == 8
+
+
+def test_evaluate_defaults_to_the_expert_and_a_folder_named_by_the_driver(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert main(["evaluate", "--suite", "short", "--limit", "1", "--workers", "1"]) == 0
+    assert "wrote out/eval/expert/summary.json" in capsys.readouterr().out
+    assert json.loads((tmp_path / "out/eval/expert/summary.json").read_text())["routes"] == 1

@@ -5,7 +5,11 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
+
 from plantrl.pipeline import run_pipeline
+
+pytestmark = pytest.mark.slow  # trains every stage
 
 
 def test_smoke_pipeline_runs_end_to_end_and_resumes(tmp_path: Path) -> None:

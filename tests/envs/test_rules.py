@@ -219,6 +219,7 @@ def test_scenario_zone_timeout() -> None:
     assert len(timeouts) == 1 and timeouts[0]["zone"] == "site"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("control", ["lights", "stop"])
 def test_sixty_seconds_of_junction_traffic_without_traffic_collisions(control: str) -> None:
     passed = 0

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from plantrl.eval.metrics import paired_bootstrap, route_result, summarise
+from plantrl.envs.scoring import route_result
+from plantrl.eval.metrics import paired_bootstrap, summarise
 
 
 def _step(t, pct, length=200.0, driven=5.0, **kw):

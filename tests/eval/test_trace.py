@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from plantrl.cli import main
-from plantrl.eval.benchmark import run_route
+from plantrl.eval.closed_loop import run_route
 from plantrl.eval.trace import COLUMNS, table, trace_route
 
 ROUTE = ("parked_obstacle", 300_000)

@@ -12,7 +12,7 @@ import torch
 
 from plantrl.il_pretrain.bc import BCConfig, augment, bc_losses, to_tensors, train_bc, two_hot
 from plantrl.il_pretrain.collect import collect, load_shards
-from plantrl.policies.plant import SPEED_BINS, PlanT, preset
+from plantrl.policies.plant import SPEED_BINS, PlanT, model_preset
 
 
 @pytest.fixture(scope="module")
@@ -45,11 +45,12 @@ def test_augmentation_moves_inputs_and_labels_together(dataset: Path) -> None:
     assert shift.max() < 1.0 + 3.0 * math.radians(5) + 1e-3  # at most the shift plus the rotation's sweep
 
 
+@pytest.mark.slow
 def test_a_few_steps_lower_the_loss(dataset: Path) -> None:
     torch.manual_seed(0)
     data = to_tensors(load_shards(dataset))
     batch = {k: v[:64] for k, v in data.items()}
-    model = PlanT(preset("tiny"))
+    model = PlanT(model_preset("tiny"))
     opt = torch.optim.Adam(model.parameters(), lr=3e-3)
     cfg = BCConfig()
     first = float(bc_losses(model, model(batch), batch, cfg)["loss"])
@@ -62,6 +63,7 @@ def test_a_few_steps_lower_the_loss(dataset: Path) -> None:
     assert set(terms) == {"waypoints_l1", "path_l1", "forecast_ce", "loss"}
 
 
+@pytest.mark.slow
 def test_train_bc_writes_a_run_and_resumes_on_the_same_curve_after_a_kill(
     dataset: Path, tmp_path: Path
 ) -> None:
@@ -71,7 +73,7 @@ def test_train_bc_writes_a_run_and_resumes_on_the_same_curve_after_a_kill(
     import sys
     import time
 
-    cfg = BCConfig(preset="tiny", epochs=6, batch_size=32)
+    cfg = BCConfig(model_preset="tiny", epochs=6, batch_size=32)
     full = train_bc(dataset, tmp_path / "full", cfg)
     assert (tmp_path / "full" / "model.pt").exists() and (tmp_path / "full" / "config.json").exists()
     assert list((tmp_path / "full" / "tb").iterdir())
@@ -104,12 +106,15 @@ def test_train_bc_writes_a_run_and_resumes_on_the_same_curve_after_a_kill(
     assert resumed["steps"] == full["steps"]
     assert np.isclose(resumed["loss"], full["loss"], rtol=1e-5)
     with pytest.raises(ValueError, match="another model config"):
-        train_bc(dataset, tmp_path / "full", BCConfig(preset="quick", epochs=1))
+        train_bc(dataset, tmp_path / "full", BCConfig(model_preset="quick", epochs=1))
 
 
+@pytest.mark.slow
 def test_a_time_budget_below_one_epoch_trains_part_of_one_and_saves_it(dataset: Path, tmp_path: Path) -> None:
     # loading and the probe take longer than 0.02 s: one step trains, not the ~16 of an epoch
-    out = train_bc(dataset, tmp_path / "part", BCConfig(preset="tiny", batch_size=32, budget_min=0.02 / 60))
+    out = train_bc(
+        dataset, tmp_path / "part", BCConfig(model_preset="tiny", batch_size=32, budget_min=0.02 / 60)
+    )
     resolved = json.loads((tmp_path / "part" / "config.json").read_text())
     steps_per_epoch = math.ceil(resolved["train_samples"] / 32)
     assert 1 <= out["steps"] < steps_per_epoch and out["epochs"] < 1
@@ -124,15 +129,18 @@ def test_fit_steps_keeps_whole_epochs_and_leaves_room_for_validation() -> None:
     assert fit_steps(-5.0, 0.4, 440) == 1  # loading ate the budget: one step still trains
 
 
+@pytest.mark.slow
 def test_init_starts_from_a_checkpoints_weights(dataset: Path, tmp_path: Path) -> None:
     from plantrl.policies import checkpoint
 
-    first = train_bc(dataset, tmp_path / "a", BCConfig(preset="tiny", epochs=2, batch_size=32))
+    first = train_bc(dataset, tmp_path / "a", BCConfig(model_preset="tiny", epochs=2, batch_size=32))
     init = tmp_path / "a" / "model.pt"
-    cont = train_bc(dataset, tmp_path / "b", BCConfig(preset="tiny", epochs=2, batch_size=32), init=init)
-    fresh = train_bc(dataset, tmp_path / "c", BCConfig(preset="tiny", epochs=2, batch_size=32))
+    cont = train_bc(
+        dataset, tmp_path / "b", BCConfig(model_preset="tiny", epochs=2, batch_size=32), init=init
+    )
+    fresh = train_bc(dataset, tmp_path / "c", BCConfig(model_preset="tiny", epochs=2, batch_size=32))
     assert json.loads((tmp_path / "b" / "config.json").read_text())["init"] == str(init)
     # two more epochs from the first run's weights fit better than two from scratch
     assert cont["loss"] < min(first["loss"], fresh["loss"])
     with pytest.raises(checkpoint.CheckpointError, match="another model config"):
-        train_bc(dataset, tmp_path / "d", BCConfig(preset="quick", epochs=1), init=init)
+        train_bc(dataset, tmp_path / "d", BCConfig(model_preset="quick", epochs=1), init=init)

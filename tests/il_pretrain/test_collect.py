@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from plantrl.envs import scoring
 from plantrl.il_pretrain.collect import collect, collect_route, dataset_info, load_shards
 
 
@@ -46,9 +47,8 @@ def test_labels_are_consistent_with_the_driven_trajectory() -> None:
 
 def test_unsolved_routes_keep_no_samples(monkeypatch: pytest.MonkeyPatch) -> None:
     import plantrl.il_pretrain.collect as c
-    from plantrl.eval import metrics
 
-    real = metrics.route_result
+    real = scoring.route_result
 
     def failing(*args, **kwargs):
         r = real(*args, **kwargs)
@@ -65,6 +65,7 @@ def _index_routes(d: Path) -> int:
     return len(json.loads(p.read_text())["routes"]) if p.exists() else 0
 
 
+@pytest.mark.slow
 def test_a_killed_collection_resumes_without_loss_or_duplicates(tmp_path: Path) -> None:
     fresh = collect("short", "train", tmp_path / "fresh", workers=1, limit=6)
     killed = tmp_path / "killed"
@@ -110,8 +111,8 @@ def test_dagger_round_labels_the_learners_states_with_the_expert(
     tiny_plant_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     from plantrl.envs.env import PlanTDrivingEnv
-    from plantrl.eval.drivers import PlanTDriver
-    from plantrl.il_pretrain.expert import LANE_FOLLOWER, Expert, ExpertConfig
+    from plantrl.policies.drivers import PlanTDriver
+    from plantrl.policies.expert import LANE_FOLLOWER, Expert, ExpertConfig
 
     # An untrained PlanT never launches (so every frame is dropped as launch); the lane
     # follower stands in as a learner that drives, but not like the expert.

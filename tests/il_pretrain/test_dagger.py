@@ -13,10 +13,13 @@ from plantrl.il_pretrain.collect import collect, read_index
 from plantrl.il_pretrain.dagger import DAggerConfig, train_dagger
 
 
+@pytest.mark.slow
 def test_a_dagger_round_collects_with_the_last_model_and_fine_tunes_it(tmp_path: Path) -> None:
     collect("short", "train", tmp_path / "expert", workers=1, limit=3)
     cfg = DAggerConfig(rounds=1, budget_min=0.1, first_share=0.5, routes=2, workers=1)
-    log = train_dagger(tmp_path / "expert", tmp_path / "run", BCConfig(preset="tiny", batch_size=32), cfg)
+    log = train_dagger(
+        tmp_path / "expert", tmp_path / "run", BCConfig(model_preset="tiny", batch_size=32), cfg
+    )
     run = tmp_path / "run"
     assert [s["round"] for s in log["stages"]] == [0, 1]
     # round 1's budget is its share of what BC left of the 0.1 minutes
@@ -34,7 +37,7 @@ def test_a_dagger_round_collects_with_the_last_model_and_fine_tunes_it(tmp_path:
     assert all(torch.equal(final[k], last[k]) for k in final)
     assert any(not torch.equal(first[k], last[k]) for k in first)  # round 1 trained on
     # a rerun finds every stage done: nothing is collected or trained again
-    again = train_dagger(tmp_path / "expert", run, BCConfig(preset="tiny", batch_size=32), cfg)
+    again = train_dagger(tmp_path / "expert", run, BCConfig(model_preset="tiny", batch_size=32), cfg)
     assert again["stages"][1]["collect"]["new_samples"] == 0
     assert again["stages"][1]["train"]["steps"] == log["stages"][1]["train"]["steps"]
     for before, after in zip(log["stages"], again["stages"], strict=True):  # time spent is kept
@@ -42,7 +45,9 @@ def test_a_dagger_round_collects_with_the_last_model_and_fine_tunes_it(tmp_path:
     assert again["stages"][1]["collect_s"] >= log["stages"][1]["collect_s"]
     # fixed step counts instead of the timed budget
     fixed = DAggerConfig(rounds=0, stage_steps=(5,), workers=1)
-    log = train_dagger(tmp_path / "expert", tmp_path / "fixed", BCConfig(preset="tiny", batch_size=32), fixed)
+    log = train_dagger(
+        tmp_path / "expert", tmp_path / "fixed", BCConfig(model_preset="tiny", batch_size=32), fixed
+    )
     assert log["stages"][0]["train"]["steps"] == 5
 
 

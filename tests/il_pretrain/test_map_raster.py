@@ -27,7 +27,7 @@ def map_dataset(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def _world(scenario: str, seed: int, steps: int):
-    from plantrl.il_pretrain.expert import Expert
+    from plantrl.policies.expert import Expert
 
     env = PlanTDrivingEnv({"scenario": scenario})
     env.reset(seed=seed)
@@ -99,15 +99,17 @@ def test_collect_records_rasters_and_keeps_one_setting_per_folder(map_dataset: P
         load_shards([map_dataset, plain])
 
 
+@pytest.mark.slow
 def test_bc_wants_rasters_for_a_map_model_and_the_driver_draws_them(
     map_dataset: Path, tmp_path: Path
 ) -> None:
-    from plantrl.eval.benchmark import run_route
-    from plantrl.rl_finetune.ppo import FinetuneConfig, finetune
+    from plantrl.eval.closed_loop import run_route
+    from plantrl.rl_finetune.finetune import finetune
+    from plantrl.rl_finetune.finetune_config import FinetuneConfig
 
     plain = tmp_path / "plain"
     collect("short", "train", plain, workers=1, limit=1)
-    cfg = BCConfig(preset="tiny", steps=2, batch_size=16)
+    cfg = BCConfig(model_preset="tiny", steps=2, batch_size=16)
     with pytest.raises(ValueError, match="collect it with plantrl collect --map-raster"):
         train_bc(plain, tmp_path / "no_maps", cfg, model_overrides=MAP_MODEL)
     run = tmp_path / "map_run"

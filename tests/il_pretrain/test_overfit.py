@@ -1,7 +1,7 @@
 """Learning works: the tiny model memorises 256 scenes to a waypoint L1 below 5 cm.
 
 Real expert frames cannot pass this: ego speed is not an input, so frames with near-equal
-tokens carry labels metres apart (docs/plant.md, "Overfitting bar"). These scenes keep the
+tokens carry labels metres apart (docs/plant.md). These scenes keep the
 data's layout and value ranges, but their labels are a function of the tokens alone: follow
 the route, a constant-curvature bend, at the speed limit's cruise speed or slower behind a
 lead vehicle; cars in the next lanes change nothing but their own forecasts.
@@ -9,6 +9,7 @@ lead vehicle; cars in the next lanes change nothing but their own forecasts.
 
 from __future__ import annotations
 
+import pytest
 import torch
 
 from plantrl.envs.actors import ObjectClass
@@ -16,7 +17,7 @@ from plantrl.envs.controllers import N_PATH, N_WAYPOINTS
 from plantrl.envs.observation import ROUTE_START, ROUTE_STEP
 from plantrl.envs.route import SPEED_LIMITS_KMH
 from plantrl.il_pretrain.bc import BCConfig, bc_losses
-from plantrl.policies.plant import PlanT, preset
+from plantrl.policies.plant import PlanT, model_preset
 
 WAYPOINT_DT = 0.25  # s between waypoints
 HAS_LEAD = 0.9  # the share of scenes with a car ahead on the route
@@ -89,10 +90,11 @@ def scenes_whose_tokens_decide_the_labels(n: int, seed: int = 0) -> dict[str, to
     }
 
 
+@pytest.mark.slow
 def test_the_tiny_model_memorises_256_scenes_to_5_cm() -> None:
     torch.manual_seed(0)
     batch = scenes_whose_tokens_decide_the_labels(256)
-    model = PlanT(preset("tiny"))
+    model = PlanT(model_preset("tiny"))
     # Full batch, one-cycle lr up to 2e-2 (about 80 s on 2 cores). Measured: 0.027 m here
     # and 0.035 m on the scenes of seed 1; 1500 steps give 0.057 m; a peak of 3e-3 needs
     # several times the steps.

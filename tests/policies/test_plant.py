@@ -14,8 +14,8 @@ from plantrl.policies.plant import (
     REPRESENTATIONS,
     PlanT,
     crash_adjusted,
+    model_preset,
     path_from_waypoints,
-    preset,
     route_at_path_stations,
 )
 
@@ -36,7 +36,7 @@ def _obs(b: int = 3, n: int = 40, seed: int = 0) -> dict[str, torch.Tensor]:
 @pytest.mark.parametrize("representation", REPRESENTATIONS)
 @pytest.mark.parametrize("generator", GENERATORS)
 def test_every_head_gives_a_path_and_waypoints(representation: str, generator: str) -> None:
-    model = PlanT(preset("tiny", representation=representation, generator=generator))
+    model = PlanT(model_preset("tiny", representation=representation, generator=generator))
     out = model(_obs())
     assert out["path"].shape == (3, 20, 2) and out["waypoints"].shape == (3, 8, 2)
     assert torch.isfinite(out["path"]).all() and torch.isfinite(out["waypoints"]).all()
@@ -45,7 +45,7 @@ def test_every_head_gives_a_path_and_waypoints(representation: str, generator: s
 
 
 def test_padding_is_masked_and_attention_is_returned() -> None:
-    model = PlanT(preset("tiny", map_token=True, map_width=8)).eval()
+    model = PlanT(model_preset("tiny", map_token=True, map_width=8)).eval()
     obs = _obs()
     garbage = dict(obs)
     objects = obs["objects"].clone()
@@ -59,7 +59,7 @@ def test_padding_is_masked_and_attention_is_returned() -> None:
 
 
 def test_ego_speed_is_not_an_input() -> None:
-    model = PlanT(preset("tiny"))
+    model = PlanT(model_preset("tiny"))
     assert "ego_speed" not in str(model.embed.__code__.co_names)
     obs = _obs()
     obs["ego_speed"] = torch.full((3, 1), 30.0)
@@ -74,15 +74,15 @@ def test_path_from_waypoints_spacing() -> None:
 
 
 def test_checkpoint_round_trip_and_clear_errors(tmp_path: Path) -> None:
-    model = PlanT(preset("tiny")).eval()
+    model = PlanT(model_preset("tiny")).eval()
     f = checkpoint.save(tmp_path / "m.pt", model, {"epoch": 3})
-    loaded, meta = checkpoint.load(f, expect=preset("tiny"))
+    loaded, meta = checkpoint.load(f, expect=model_preset("tiny"))
     assert meta == {"epoch": 3}
     obs = _obs()
     with torch.no_grad():
         assert torch.equal(model(obs)["path"], loaded.eval()(obs)["path"])
     with pytest.raises(checkpoint.CheckpointError, match="another model config.*hidden"):
-        checkpoint.load(f, expect=preset("quick"))
+        checkpoint.load(f, expect=model_preset("quick"))
     bad = tmp_path / "cut.pt"
     bad.write_bytes(f.read_bytes()[:500])
     with pytest.raises(checkpoint.CheckpointError, match="not a readable PlanT checkpoint"):
@@ -90,19 +90,19 @@ def test_checkpoint_round_trip_and_clear_errors(tmp_path: Path) -> None:
     with pytest.raises(checkpoint.CheckpointError, match="no such checkpoint"):
         checkpoint.load(tmp_path / "none.pt")
     with pytest.raises(ValueError, match="representation"):
-        preset("tiny", representation="SPLINE")
+        model_preset("tiny", representation="SPLINE")
 
 
 def test_average_of_checkpoints_is_the_mean_of_their_weights(tmp_path: Path) -> None:
     torch.manual_seed(0)
-    a, b = PlanT(preset("tiny")), PlanT(preset("tiny"))  # two different initialisations
+    a, b = PlanT(model_preset("tiny")), PlanT(model_preset("tiny"))  # two different initialisations
     fa, fb = checkpoint.save(tmp_path / "a.pt", a), checkpoint.save(tmp_path / "b.pt", b)
     soup = checkpoint.average([fa, fb]).state_dict()
     sa, sb = a.state_dict(), b.state_dict()
     assert any(not torch.equal(sa[k], sb[k]) for k in sa)
     for key in sa:
         assert torch.allclose(soup[key], (sa[key] + sb[key]) / 2), key
-    other = checkpoint.save(tmp_path / "c.pt", PlanT(preset("tiny", crash_response=True)))
+    other = checkpoint.save(tmp_path / "c.pt", PlanT(model_preset("tiny", crash_response=True)))
     with pytest.raises(checkpoint.CheckpointError, match="another model config.*crash_response"):
         checkpoint.average([fa, other])
 
@@ -125,7 +125,7 @@ def test_route_at_path_stations_reads_the_route_1_m_apart_from_the_ego() -> None
 def test_the_path_head_adds_to_its_base(base: str) -> None:
     torch.manual_seed(0)
     obs = _obs()
-    on, off = PlanT(preset("tiny", path_base=base)).eval(), PlanT(preset("tiny")).eval()
+    on, off = PlanT(model_preset("tiny", path_base=base)).eval(), PlanT(model_preset("tiny")).eval()
     off.load_state_dict(on.state_dict())
     assert off.cfg.path_base == "none"
     stations = route_at_path_stations(obs["route"])
@@ -143,7 +143,7 @@ def test_the_path_head_adds_to_its_base(base: str) -> None:
             gap[..., 1], torch.full_like(gap[..., 1], 1.5 if base == "route" else 0.0), atol=1e-5
         )
     with pytest.raises(ValueError, match="path_base"):
-        preset("tiny", path_base="lane")
+        model_preset("tiny", path_base="lane")
 
 
 def test_circle30_masks_the_objects_beyond_30_m_in_plans_and_forecast_loss() -> None:
@@ -154,7 +154,10 @@ def test_circle30_masks_the_objects_beyond_30_m_in_plans_and_forecast_loss() -> 
     obs["object_class"] = torch.tensor([[1, 1, 0, 0]])  # two vehicles, then padding
     obs["objects"][0, 0, :2] = torch.tensor([20.0, 0.0])
     obs["objects"][0, 1, :2] = torch.tensor([45.0, 0.0])  # inside the ellipse, outside 30 m
-    near, far = PlanT(preset("tiny", object_range="circle30")).eval(), PlanT(preset("tiny")).eval()
+    near, far = (
+        PlanT(model_preset("tiny", object_range="circle30")).eval(),
+        PlanT(model_preset("tiny")).eval(),
+    )
     far.load_state_dict(near.state_dict())
 
     def moved(i: int) -> dict[str, torch.Tensor]:
@@ -184,7 +187,7 @@ def test_circle30_masks_the_objects_beyond_30_m_in_plans_and_forecast_loss() -> 
             bc_losses(far, far(other), other, BCConfig())["forecast_ce"],
         )
     with pytest.raises(ValueError, match="object_range"):
-        preset("tiny", object_range="circle50")
+        model_preset("tiny", object_range="circle50")
 
 
 def test_the_crash_response_slows_only_collided_rows_and_starts_as_no_change() -> None:
@@ -206,14 +209,14 @@ def test_the_crash_response_slows_only_collided_rows_and_starts_as_no_change() -
     stop = crash_adjusted(wps, collided, torch.tensor([0.0, -float(speed(wps).max()) - 0.1]))
     assert torch.all(stop[[1, 2]] == 0)
     # the model applies it, and needs the key to do so
-    model = PlanT(preset("tiny", crash_response=True)).eval()
+    model = PlanT(model_preset("tiny", crash_response=True)).eval()
     obs = _obs(b=2)
     with pytest.raises(KeyError, match="collided"):
         model(obs)
     with torch.no_grad():
         model.crash_speed_map[1] = -1e3  # type: ignore[index]
         out = model({**obs, "collided": torch.tensor([[0.0], [1.0]])})
-        plain = PlanT(preset("tiny"))
+        plain = PlanT(model_preset("tiny"))
         plain.load_state_dict(model.state_dict(), strict=False)
         ref = plain.eval()(obs)
     assert torch.equal(out["waypoints"][0], ref["waypoints"][0]) and torch.all(out["waypoints"][1] == 0)

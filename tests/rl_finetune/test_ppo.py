@@ -8,14 +8,10 @@ from pathlib import Path
 import pytest
 import torch
 
-from plantrl.eval.benchmark import run_route
-from plantrl.rl_finetune.ppo import (
-    FinetuneConfig,
-    RegularisedPPO,
-    centred_within_crashes,
-    finetune,
-    group_learning_rate,
-)
+from plantrl.eval.closed_loop import run_route
+from plantrl.rl_finetune.finetune import finetune
+from plantrl.rl_finetune.finetune_config import FinetuneConfig
+from plantrl.rl_finetune.ppo import RegularisedPPO, centred_within_crashes, group_learning_rate
 
 TINY = dict(
     n_envs=2,
@@ -80,6 +76,7 @@ def test_the_bc_regulariser_decays_over_the_whole_run_unless_told() -> None:
         FinetuneConfig(bc_decay_iters=0)
 
 
+@pytest.mark.slow
 def test_finetune_writes_a_run_logs_its_terms_and_resumes(tiny_plant_run: Path, tmp_path: Path) -> None:
     out = tmp_path / "ppo"
     first = finetune(tiny_plant_run, out, FinetuneConfig(total_decisions=32, **TINY), progress_bar=False)
@@ -117,6 +114,7 @@ def test_finetune_writes_a_run_logs_its_terms_and_resumes(tiny_plant_run: Path, 
     assert {"reward/progress", "reward/post_crash", "eval/ds", "train/approx_kl", "train/bc_reg"} <= tags
 
 
+@pytest.mark.slow
 def test_before_any_update_the_exported_policy_drives_exactly_as_bc(
     tiny_plant_run: Path, tmp_path: Path
 ) -> None:

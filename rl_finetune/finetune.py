@@ -1,0 +1,21 @@
+"""``finetune(init, out, cfg)``: PPO fine-tuning of a BC PlanT, the entry point of the
+``plantrl finetune`` command. One seed: one run into ``out`` (``ppo.py``). Several: one run
+per seed, trained at once into ``out/seed_<n>/``, and ``out/model.pt`` made from their
+weights (``soup.py``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from plantrl.rl_finetune.finetune_config import FinetuneConfig
+from plantrl.rl_finetune.ppo import finetune_run
+from plantrl.rl_finetune.soup import finetune_several
+
+
+def finetune(init: Path, out: Path, cfg: FinetuneConfig, progress_bar: bool = True) -> dict[str, Any]:
+    """Run (or resume) PPO fine-tuning; returns the run's summary. Several ``cfg.seeds``:
+    one run per seed, all at once, and a mean of their weights (``soup.py``)."""
+    if len(cfg.seeds) > 1:
+        return finetune_several(init, out, cfg, progress_bar)
+    return finetune_run(init, out, cfg, progress_bar)

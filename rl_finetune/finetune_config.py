@@ -1,0 +1,165 @@
+"""``FinetuneConfig``: the typed config of PPO fine-tuning, one run or several at once.
+
+Each default carries a one-line reason; what else was measured is in docs/ppo.md,
+"Alternatives measured".
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from plantrl.policies.sb3_policy import CRITIC_TOKENS, SAMPLERS, PlanTPolicy
+from plantrl.rl_finetune.rewards import RewardConfig
+from plantrl.settings import build
+
+SOUPS = ("greedy", "uniform")
+
+
+@dataclass(frozen=True)
+class FinetuneConfig:
+    """PPO fine-tuning of a BC PlanT. Each default's reason is one line; the measurements
+    behind them are in docs/ppo.md ("Alternatives measured")."""
+
+    suite: str = "short"  # the suite whose train split PPO drives
+    split: str = "train"
+    eval_split: str = "val"  # periodic evaluation and the greedy soup: never test or probe seeds
+    # PPO env steps (0.25 s decisions), 180 iterations: a third of it left post-crash driving high
+    total_decisions: int = 92_160
+    n_envs: int = 4  # env processes; with n_steps, 512 decisions an iteration
+    vec_env: str = "subproc"  # "subproc" or "dummy" (one process: for tests and debugging)
+    n_steps: int = 128  # per env and iteration
+    batch_size: int = 256  # 2 minibatches an epoch
+    n_epochs: int = 2  # SB3 uses 10; with these sizes the update already costs twice the rollout
+    gamma: float = 0.99  # SB3's default: about 25 s of horizon at 4 Hz
+    gae_lambda: float = 0.95  # SB3's default
+    clip_range: float = 0.2  # SB3's default
+    lr: float = 1e-5  # the actor's, decaying to 0; 3e-5 made first updates with approx_kl 0.5
+    critic_lr_scale: float = 10.0  # the fresh critic learns 10x faster than the pretrained actor
+    max_grad_norm: float = 0.5  # SB3's default
+    vf_coef: float = 0.5  # SB3's default
+    ent_coef: float = 0.0  # SB3's default: no push toward a wider Gaussian than log_std_init
+    target_kl: float | None = 0.02  # SB3's early stop of an update (None: off); keeps steps small
+    # a Gaussian over the target speed and a lateral shift; over the whole plan (56 numbers)
+    # one Adam step already passed target_kl, and the actor did not move
+    sampler: str = "speed_lateral"
+    # the critic reads the encoder through one learned token ("value"); "plan" runs a quarter slower
+    critic_token: str = "value"
+    # None: per sampler ("plan" -2, "speed_lateral" -1: about 0.4 m/s and 0.4 m, small enough
+    # that the first rollouts drive like the BC model)
+    log_std_init: float | None = None
+    critic_warmup_iters: int = 5  # the actor frozen while the fresh value head learns
+    bc_coef: float = 1.0  # weight of mean((plan - plan_BC)^2), the guard against forgetting
+    # None: it decays over the whole run; gone after a third, a longer run fell apart late
+    bc_decay_iters: int | None = None
+    # the two-number affine map of the target speed after a crash; without it post-crash
+    # driving stayed at 95 to 137 % of IL's
+    crash_response: bool = True
+    crash_lr: float = 0.2  # the map's own rate: the actor's 1e-5 would hardly move two numbers
+    hold_crash_lr: bool = True  # held while the others decay: a decayed rate ran out before the stop
+    crash_speed_std: float = 3.0  # m/s, the sampled target speed's spread after a crash (0: the log-std's)
+    # the post-crash rows' mean advantage taken out within each minibatch: with it the map
+    # learned to stop in every seed tried
+    crash_baseline: bool = True
+    # post-crash rows' gradient reaches only the crash map and log-std; off, as on it cost DS
+    isolate_crash_rows: bool = False
+    eval_every: int = 15  # iterations between validation evaluations (0: never); 12 in a default run
+    eval_routes: int = 22  # the first routes of the eval split: 2 per short family
+    eval_workers: int = 2
+    torch_threads: int = 2  # per run: three runs at once share 2 cores best so
+    # one run per seed, trained at once; three because runs from one model end far apart
+    # (collisions 38 to 87 % of IL's), and their soup drives better than a run on average
+    seeds: tuple[int, ...] = (10, 11, 12)
+    # how several runs make model.pt: "greedy" (Wortsman et al., 2022) keeps a run in the
+    # weight mean only if validation DS does not fall with it; "uniform" means all runs
+    soup: str = "greedy"
+    reward: RewardConfig = dataclasses.field(default_factory=RewardConfig)
+
+    def __post_init__(self) -> None:
+        seeds = (self.seeds,) if isinstance(self.seeds, int) else tuple(self.seeds)
+        object.__setattr__(self, "seeds", seeds)  # a list from JSON or --set, kept hashable
+        if not seeds or len(set(seeds)) != len(seeds) or not all(isinstance(s, int) for s in seeds):
+            raise ValueError(f"FinetuneConfig.seeds must be distinct integers, at least one, got {seeds!r}")
+        if self.soup not in SOUPS:
+            raise ValueError(f"FinetuneConfig.soup must be one of {SOUPS}, got {self.soup!r}")
+        if self.vec_env not in ("subproc", "dummy"):
+            raise ValueError(f"FinetuneConfig.vec_env must be 'subproc' or 'dummy', got {self.vec_env!r}")
+        for name in ("total_decisions", "n_envs", "n_steps", "batch_size", "n_epochs"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"FinetuneConfig.{name} must be >= 1, got {getattr(self, name)}")
+        if (self.n_steps * self.n_envs) % self.batch_size:
+            raise ValueError(
+                f"FinetuneConfig: n_steps x n_envs ({self.n_steps * self.n_envs}) must be a multiple "
+                f"of batch_size ({self.batch_size})"
+            )
+        if self.lr <= 0 or self.crash_lr < 0 or self.crash_speed_std < 0:
+            raise ValueError(
+                f"FinetuneConfig: lr must be > 0, crash_lr and crash_speed_std >= 0, got {self.lr}, "
+                f"{self.crash_lr} and {self.crash_speed_std}"
+            )
+        if self.sampler not in SAMPLERS:
+            raise ValueError(f"FinetuneConfig.sampler must be one of {SAMPLERS}, got {self.sampler!r}")
+        if self.critic_token not in CRITIC_TOKENS:
+            raise ValueError(
+                f"FinetuneConfig.critic_token must be one of {CRITIC_TOKENS}, got {self.critic_token!r}"
+            )
+        if self.split == "probe" or self.eval_split == "probe":
+            raise ValueError("probe seeds are for the insight probes only")
+        if (self.isolate_crash_rows or self.crash_baseline) and not self.crash_response:
+            raise ValueError(
+                "FinetuneConfig: isolate_crash_rows and crash_baseline (on by default) need "
+                "crash_response; with crash_response=false set crash_baseline=false too"
+            )
+        if self.bc_decay_iters is not None and self.bc_decay_iters < 1:
+            raise ValueError(f"FinetuneConfig.bc_decay_iters must be >= 1 or None, got {self.bc_decay_iters}")
+
+    @property
+    def seed(self) -> int:
+        """The seed of a single run (one of ``seeds``, see ``member``)."""
+        if len(self.seeds) != 1:
+            raise ValueError(f"FinetuneConfig: the seeds {self.seeds} make several runs, not one")
+        return self.seeds[0]
+
+    def member(self, seed: int) -> FinetuneConfig:
+        """The config of the single run with this seed."""
+        return dataclasses.replace(self, seeds=(seed,))
+
+    @property
+    def iterations(self) -> int:
+        """PPO iterations of the run (rollout and update), the last one possibly partial."""
+        return -(-self.total_decisions // (self.n_steps * self.n_envs))
+
+    @property
+    def resolved_bc_decay_iters(self) -> int:
+        return self.bc_decay_iters if self.bc_decay_iters is not None else self.iterations
+
+    @property
+    def resolved_log_std_init(self) -> float:
+        if self.log_std_init is not None:
+            return self.log_std_init
+        return {"plan": -2.0, "speed_lateral": -1.0}[self.sampler]
+
+    def policy_kwargs(self, init: Path) -> dict[str, Any]:
+        """PPO's ``policy_kwargs``: ``PlanTPolicy`` built from the checkpoint ``init`` with
+        this config's sampler, log-std, crash response and critic."""
+        return PlanTPolicy.kwargs_from_checkpoint(
+            init,
+            sampler=self.sampler,
+            log_std_init=self.resolved_log_std_init,
+            crash_response=self.crash_response,
+            crash_speed_std=self.crash_speed_std,
+            critic_token=self.critic_token,
+            isolate_crash_rows=self.isolate_crash_rows,
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> FinetuneConfig:
+        d = dict(d)
+        if "seed" in d:  # a run's config.json from before ``seeds``: one run
+            d["seeds"] = (d.pop("seed"),)
+        return build(cls, d)
