@@ -12,7 +12,7 @@ which acts at three points of every tick:
 - ``ego_events``: red lights run, stop signs not stopped at, failures to yield to an
   emergency vehicle, scenario timeouts.
 
-Definitions (CARLA Leaderboard 2.0, ``atomic_criteria.py``; docs/world.md has the quotes):
+Definitions (CARLA Leaderboard 2.0, ``atomic_criteria.py``):
 
 - red light: the ego crosses a stop line of its route while that line's light is red
   (``RunningRedLightTest``; yellow is no infraction);
