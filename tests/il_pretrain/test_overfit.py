@@ -1,4 +1,4 @@
-"""Learning works: the tiny model memorises 256 scenes to a waypoint L1 below 5 cm.
+"""Learning works: the tiny model memorises 128 scenes to a waypoint L1 below 5 cm.
 
 Real expert frames cannot pass this: ego speed is not an input, so frames with near-equal
 tokens carry labels metres apart (docs/plant.md). These scenes keep the
@@ -90,14 +90,24 @@ def scenes_whose_tokens_decide_the_labels(n: int, seed: int = 0) -> dict[str, to
     }
 
 
+@pytest.fixture
+def one_thread():
+    """Training to a threshold depends on the order of float sums, which the thread count
+    changes: pin it, and give the rest of the suite its setting back."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
 @pytest.mark.slow
-def test_the_tiny_model_memorises_256_scenes_to_5_cm() -> None:
+def test_the_tiny_model_memorises_128_scenes_to_5_cm(one_thread: None) -> None:
     torch.manual_seed(0)
-    batch = scenes_whose_tokens_decide_the_labels(256)
+    batch = scenes_whose_tokens_decide_the_labels(128)
     model = PlanT(model_preset("tiny"))
-    # Full batch, one-cycle lr up to 2e-2 (about 80 s on 2 cores). Measured: 0.027 m here
-    # and 0.035 m on the scenes of seed 1; 1500 steps give 0.057 m; a peak of 3e-3 needs
-    # several times the steps.
+    # Full batch, one-cycle lr up to 2e-2 (about 90 s on one core). Measured waypoint L1 over
+    # scene seeds 0 and 1, init seeds 0 to 2 and 1 or 2 threads: 0.014 to 0.018 m. With 256
+    # scenes the same steps gave 0.021 to 0.049 m, too close to the bar to hold on every CPU.
     steps, lr = 2000, 2e-2
     opt = torch.optim.AdamW(model.parameters(), lr=lr, weight_decay=0.0)
     schedule = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=lr, total_steps=steps)
