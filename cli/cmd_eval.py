@@ -8,6 +8,7 @@ import json
 import re
 from pathlib import Path
 
+from plantrl.envs.suites import USER_BASE, scenario_suite
 from plantrl.eval.closed_loop import compare, evaluate
 from plantrl.eval.probes import PROBES, run_probes
 from plantrl.eval.report import write_report
@@ -19,8 +20,20 @@ DRIVERS = "expert, lane-follower, bc:RUN or ppo:RUN"
 def add_commands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("evaluate", help="closed-loop benchmark of a driver over a suite")
     p.add_argument("--driver", default="expert", help=f"{DRIVERS} (default expert)")
-    p.add_argument("--suite", default="short")
+    p.add_argument("--suite", default="short", help="a packaged suite (short, long) or a suite file (.yaml)")
     p.add_argument("--split", default="test")
+    p.add_argument(
+        "--scenarios",
+        nargs="+",
+        metavar="PATH",
+        help="score these scenario files or folders of them instead of a suite (with --seeds)",
+    )
+    p.add_argument(
+        "--seeds",
+        type=int,
+        default=5,
+        help=f"with --scenarios: seeds per scenario, from {USER_BASE} (no packaged split uses them)",
+    )
     p.add_argument("--out", default="", help="the result folder (default out/eval/<driver>)")
     p.add_argument("--workers", type=int, default=2, help="worker processes")
     p.add_argument("--limit", type=int, default=None, help="only the first N routes (smoke runs)")
@@ -41,7 +54,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("name", help=f"a probe name or 'all': {', '.join(PROBES)}")
     p.add_argument("--driver", action="append", help=f"{DRIVERS} (repeat)")
     p.add_argument("--out", required=True)
-    p.add_argument("--seeds", type=int, default=None, help="the first N probe seeds (default all 5)")
+    p.add_argument("--seeds", type=int, default=None, help="the first N probe seeds (default all)")
+    p.add_argument("--suite", default="short", help="whose probe seeds: a packaged suite or a suite file")
     p.set_defaults(fn=cmd_probe)
 
     p = sub.add_parser("report", help="markdown report from evaluation folders and probe results")
@@ -57,7 +71,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         print(json.dumps(compare(Path(args.compare[0]), Path(args.compare[1])), indent=2))
         return 0
     out = Path(args.out) if args.out else Path("out/eval") / re.sub(r"[^\w.-]+", "_", args.driver)
-    summary = evaluate(args.driver, args.suite, args.split, out, workers=args.workers, limit=args.limit)
+    suite = scenario_suite(args.scenarios, args.seeds, args.split) if args.scenarios else args.suite
+    summary = evaluate(args.driver, suite, args.split, out, workers=args.workers, limit=args.limit)
     keys = ("ds", "rc", "is", "nds", "success_rate", "post_crash_m")
     print(
         json.dumps(
@@ -84,7 +99,7 @@ def cmd_probe(args: argparse.Namespace) -> int:
     if not args.driver:
         raise SystemExit("plantrl probe NAME: give at least one --driver")
     names = list(PROBES) if args.name == "all" else [args.name]
-    run_probes(names, args.driver, Path(args.out), seeds=args.seeds)
+    run_probes(names, args.driver, Path(args.out), seeds=args.seeds, suite=args.suite)
     print(f"wrote {args.out}/<probe>/rows.csv, plot.png, probe.json, frames/")
     return 0
 

@@ -22,7 +22,7 @@ from plantrl.envs.events import how_it_ended
 from plantrl.envs.lanes import LaneTable
 from plantrl.envs.scenario import build, list_families, load
 from plantrl.envs.scripted import route_plan
-from plantrl.envs.suites import SUITES, get_suite
+from plantrl.envs.suites import get_suite, packaged_suites
 
 
 def add_commands(sub: argparse._SubParsersAction) -> None:
@@ -216,7 +216,7 @@ def list_text() -> str:
         lines.append(f"  {family:32s} {path.stem:34s} {summary}")
     lines.append("")
     lines.append("suites:")
-    for name, suite in SUITES.items():
+    for name, suite in packaged_suites().items():
         counts = ", ".join(f"{k} {v * len(suite.scenarios)}" for k, v in suite.per_scenario.items())
         lines.append(f"  {name:8s} {len(suite.scenarios)} scenarios; pairs: {counts}")
     return "\n".join(lines)

@@ -17,7 +17,7 @@ import json
 import os
 from collections.abc import Iterator
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from tqdm import tqdm
 
@@ -25,19 +25,15 @@ from plantrl import atomic
 from plantrl.envs.env import PlanTDrivingEnv
 from plantrl.envs.scenario import load
 from plantrl.envs.scoring import RouteResult, route_result
-from plantrl.envs.suites import get_suite
+from plantrl.envs.suites import Suite, get_suite
 from plantrl.eval.metrics import paired_bootstrap, summarise
 from plantrl.parallel import run_jobs
 from plantrl.policies.drivers import make_driver
-
-if TYPE_CHECKING:  # the env is imported where an episode runs, as before
-    from plantrl.envs.env import PlanTDrivingEnv
 
 
 def episode(driver_spec: str, scenario: str, seed: int) -> Iterator[tuple[PlanTDrivingEnv, dict, dict]]:
     """One episode of one driver: ``(env, obs, info)`` after each decision, the last one
     where it ended. ``run_route`` scores it; ``eval.trace`` prints it."""
-
     driver = make_driver(driver_spec)
     env = PlanTDrivingEnv({"scenario": scenario})
     obs, _ = env.reset(seed=seed)
@@ -51,7 +47,6 @@ def episode(driver_spec: str, scenario: str, seed: int) -> Iterator[tuple[PlanTD
 
 def run_route(driver_spec: str, scenario: str, seed: int) -> dict[str, Any]:
     """One episode of one driver, scored."""
-
     decisions = list(episode(driver_spec, scenario, seed))
     steps = [info["events"] for _, _, info in decisions]
     env = decisions[-1][0]
@@ -77,10 +72,18 @@ def read_routes(path: Path) -> list[dict[str, Any]]:
 
 
 def evaluate(
-    driver_spec: str, suite: str, split: str, out_dir: Path, workers: int = 2, limit: int | None = None
+    driver_spec: str,
+    suite: str | Suite,
+    split: str,
+    out_dir: Path,
+    workers: int = 2,
+    limit: int | None = None,
 ) -> dict[str, Any]:
+    """Scores ``driver_spec`` on a suite split (a packaged suite's name, a suite file, or a
+    ``Suite``, e.g. ``envs.suites.scenario_suite`` of scenario files) into ``out_dir``."""
     make_driver(driver_spec)  # fail now, not in a worker, on an unknown driver
-    pairs = get_suite(suite).pairs(split)
+    suite = get_suite(suite) if isinstance(suite, str) else suite
+    pairs = suite.pairs(split)
     if limit is not None:
         pairs = pairs[:limit]
     out_dir = Path(out_dir)
@@ -108,7 +111,9 @@ def evaluate(
                 record(r)
         results = [RouteResult.from_dict(done[p]) for p in pairs]
         summary = summarise(results)
-        summary.update({"driver": driver_spec, "suite": suite, "split": split})
+        summary.update({"driver": driver_spec, "suite": suite.name, "split": split})
+        if not suite.packaged:  # a suite file of the user's, or scenario files: name them
+            summary.update({"suite_file": suite.source, "scenarios": list(suite.scenarios)})
         atomic.write_json(out_dir / "summary.json", summary)
         atomic.write_text(out_dir / "results.md", results_table(summary))
         return summary

@@ -43,7 +43,7 @@ from plantrl.envs.perturb import (
 )
 from plantrl.envs.plan import Plan
 from plantrl.envs.render import draw_world
-from plantrl.envs.suites import SPLIT_BASE, get_suite
+from plantrl.envs.suites import get_suite
 from plantrl.policies.drivers import make_driver
 
 SNAPSHOT_AT = 40  # decision pictured in closed-loop probes (10 s in)
@@ -54,9 +54,13 @@ EGO_HALF_WIDTH = 1.0  # m
 NO_CARS = remove(Selector(kind="car"), missing_ok=True)
 
 
-def probe_seeds(n: int | None = None) -> list[int]:
-    count = get_suite("short").per_scenario["probe"]
-    return [SPLIT_BASE["probe"] + i for i in range(count if n is None else min(n, count))]
+def probe_seeds(n: int | None = None, suite: str = "short") -> list[int]:
+    """The first ``n`` probe seeds of a suite (a packaged name or a suite file), all by default."""
+    s = get_suite(suite)
+    count = s.per_scenario.get("probe", 0)
+    if count == 0:
+        raise ValueError(f"suite {s.name!r} has no probe seeds")
+    return [s.base["probe"] + i for i in range(count if n is None else min(n, count))]
 
 
 # ---------------------------------------------------------------------------- geometry
@@ -569,14 +573,19 @@ PROBES: dict[str, Probe] = {
 
 # ---------------------------------------------------------------------------- outputs
 def run_probe(
-    name: str, driver_specs: list[str], out: Path, seeds: int | None = None, frames: int = 3
+    name: str,
+    driver_specs: list[str],
+    out: Path,
+    seeds: int | None = None,
+    frames: int = 3,
+    suite: str = "short",
 ) -> dict:
     if name not in PROBES:
         raise ValueError(f"unknown probe {name!r}; known: {list(PROBES)}")
     probe = PROBES[name]
     out = Path(out) / name
     out.mkdir(parents=True, exist_ok=True)
-    seed_list = probe_seeds(seeds)
+    seed_list = probe_seeds(seeds, suite)
     all_rows: list[dict[str, Any]] = []
     headlines: dict[str, float | None] = {}
     details: dict[str, dict[str, float | None]] = {}
@@ -694,9 +703,11 @@ def _write_frames(folder: Path, spec: str, rows: list[dict[str, Any]], count: in
         atomic.write_bytes(folder / f"{name}.png", png)
 
 
-def run_probes(names: list[str], driver_specs: list[str], out: Path, seeds: int | None = None) -> dict:
+def run_probes(
+    names: list[str], driver_specs: list[str], out: Path, seeds: int | None = None, suite: str = "short"
+) -> dict:
     results = {}
     for name in names:
-        results[name] = run_probe(name, driver_specs, out, seeds)
+        results[name] = run_probe(name, driver_specs, out, seeds, suite=suite)
         print(f"probe {name}: " + json.dumps(results[name]["headline"]))
     return results
