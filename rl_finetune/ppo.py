@@ -1,9 +1,9 @@
 """PPO fine-tuning of a BC PlanT with stable-baselines3.
 
-``finetune(init, out, cfg)`` builds ``PlanTPolicy`` from the BC checkpoint, runs
-``RegularisedPPO`` over the suite's train split and writes to ``out`` (for one seed; with
-several, one such run per seed goes into ``out/seed_<n>/`` and ``out/model.pt`` is a mean
-of their weights, ``rl_finetune/averaged.py``):
+``finetune_run(init, out, cfg)`` builds ``PlanTPolicy`` from the BC checkpoint, runs
+``RegularisedPPO`` over the suite's train split and writes to ``out`` (one seed; several
+seeds train one such run each into ``out/seed_<n>/``, ``soup.py``; the entry point of both
+is ``finetune.py``):
 
 - ``config.json``: the resolved fine-tuning config;
 - ``ppo.zip``: SB3's save of the whole algorithm (policy, optimizer, counters), written to a
@@ -291,7 +291,7 @@ def start_run_folder(init: Path, out: Path, cfg: FinetuneConfig) -> Path:
     """Checks ``init`` and a config already in ``out``, writes ``out/config.json``; returns
     the resolved checkpoint. A resumed run may be given a longer budget; anything else must
     match (a config.json written before ``seeds`` existed reads as its one seed); the soup of
-    several runs may change too (``averaged.py`` remakes ``model.pt`` from the same runs)."""
+    several runs may change too (``soup.py`` remakes ``model.pt`` from the same runs)."""
     out.mkdir(parents=True, exist_ok=True)
     ckpt = checkpoint.resolve(init)
     if checkpoint.load(ckpt)[0].cfg.map_token:

@@ -26,7 +26,7 @@ TINY = dict(
     bc_decay_iters=2,
     torch_threads=1,
     crash_response=True,  # the default, named so this path stays tested: it, too, starts at BC
-    seeds=(0,),  # one run (the default is three, averaged: test_averaged.py)
+    seeds=(0,),  # one run (the default is three and their soup: test_soup.py)
 )
 
 
