@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from plantrl.envs.observation import OBJECT_RANGES
+from plantrl.parallel import BACKENDS
 from plantrl.policies.plant import GENERATORS, MODEL_PRESETS, PATH_BASES, REPRESENTATIONS
 
 
@@ -14,6 +15,16 @@ def int_list(flag: str, text: str) -> tuple[int, ...]:
         return tuple(int(x) for x in text.split(",")) if text else ()
     except ValueError:
         raise SystemExit(f"{flag}: expected integers separated by commas, got {text!r}") from None
+
+
+def add_backend(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--backend",
+        default=None,
+        choices=BACKENDS,
+        help="where routes run: local worker processes, or Ray tasks on the cluster RAY_ADDRESS "
+        "names or a local Ray instance (default: ray if RAY_ADDRESS is set, else local)",
+    )
 
 
 def add_model_preset(p: argparse.ArgumentParser, default: str = "cpu") -> None:

@@ -8,6 +8,7 @@ import json
 import re
 from pathlib import Path
 
+from plantrl.cli.args import add_backend
 from plantrl.envs.suites import USER_BASE, scenario_suite
 from plantrl.eval.closed_loop import compare, evaluate
 from plantrl.eval.probes import PROBES, run_probes
@@ -40,6 +41,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--compare", nargs=2, metavar=("A", "B"), help="paired DS comparison of two result folders"
     )
+    add_backend(p)
     p.set_defaults(fn=cmd_evaluate)
 
     p = sub.add_parser("trace", help="one episode of one driver, decision by decision")
@@ -72,7 +74,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         return 0
     out = Path(args.out) if args.out else Path("out/eval") / re.sub(r"[^\w.-]+", "_", args.driver)
     suite = scenario_suite(args.scenarios, args.seeds, args.split) if args.scenarios else args.suite
-    summary = evaluate(args.driver, suite, args.split, out, workers=args.workers, limit=args.limit)
+    summary = evaluate(
+        args.driver, suite, args.split, out, workers=args.workers, limit=args.limit, backend=args.backend
+    )
     keys = ("ds", "rc", "is", "nds", "success_rate", "post_crash_m")
     print(
         json.dumps(

@@ -6,7 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from plantrl.cli.args import add_model_flags, add_model_preset, int_list, model_overrides
+from plantrl.cli.args import add_backend, add_model_flags, add_model_preset, int_list, model_overrides
 from plantrl.il_pretrain.bc import BCConfig, train_bc
 from plantrl.il_pretrain.collect import collect, dataset_info
 from plantrl.il_pretrain.dagger import DAggerConfig, train_dagger
@@ -30,6 +30,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="also record each sample's map raster, for models with the map token (slower, larger)",
     )
+    add_backend(p)
     p.set_defaults(fn=cmd_collect)
 
     p = sub.add_parser("dataset", help="inspect a collected dataset")
@@ -71,6 +72,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
         default="",
         help="optimizer steps per stage instead of the budget, e.g. 1760,1084,1498 (BC, then each round)",
     )
+    add_backend(p)
     add_model_flags(p)
     p.set_defaults(fn=cmd_dagger)
 
@@ -84,6 +86,7 @@ def cmd_collect(args: argparse.Namespace) -> int:
         limit=args.limit,
         learner=Path(args.learner) if args.learner else None,
         map_raster=args.map_raster,
+        backend=args.backend,
     )
     print(json.dumps({k: round(v, 2) if isinstance(v, float) else v for k, v in result.items()}))
     print(f"wrote {args.out}/index.json and {args.out}/shards/")
@@ -127,6 +130,7 @@ def cmd_dagger(args: argparse.Namespace) -> int:
         routes=args.routes,
         workers=args.workers,
         stage_steps=int_list("--stage-steps", args.stage_steps),
+        backend=args.backend,
     )
     bc = BCConfig(model_preset=args.model_preset, seed=args.seed, lr=_lr(args))
     log = train_dagger(Path(args.data), Path(args.out), bc, cfg, model_overrides=model_overrides(args))

@@ -27,7 +27,7 @@ from plantrl.envs.scenario import load
 from plantrl.envs.scoring import RouteResult, route_result
 from plantrl.envs.suites import Suite, get_suite
 from plantrl.eval.metrics import paired_bootstrap, summarise
-from plantrl.parallel import run_jobs
+from plantrl.parallel import resolve_backend, run_jobs
 from plantrl.policies.drivers import make_driver
 
 
@@ -78,10 +78,14 @@ def evaluate(
     out_dir: Path,
     workers: int = 2,
     limit: int | None = None,
+    backend: str | None = None,
 ) -> dict[str, Any]:
     """Scores ``driver_spec`` on a suite split (a packaged suite's name, a suite file, or a
-    ``Suite``, e.g. ``envs.suites.scenario_suite`` of scenario files) into ``out_dir``."""
+    ``Suite``, e.g. ``envs.suites.scenario_suite`` of scenario files) into ``out_dir``.
+    ``backend``: ``local`` worker processes or ``ray`` tasks (``plantrl/parallel.py``); this
+    process alone writes the folder, so a kill and resume work the same on both."""
     make_driver(driver_spec)  # fail now, not in a worker, on an unknown driver
+    backend = resolve_backend(backend, workers)
     suite = get_suite(suite) if isinstance(suite, str) else suite
     pairs = suite.pairs(split)
     if limit is not None:
@@ -107,7 +111,7 @@ def evaluate(
                 os.fsync(f.fileno())
                 bar.update(1)
 
-            for r in run_jobs(_worker, todo, workers):
+            for r in run_jobs(_worker, todo, workers, backend):
                 record(r)
         results = [RouteResult.from_dict(done[p]) for p in pairs]
         summary = summarise(results)

@@ -61,7 +61,7 @@ from plantrl.envs.observation import token_rows
 from plantrl.envs.scenario import load
 from plantrl.envs.scoring import route_result
 from plantrl.envs.suites import get_suite
-from plantrl.parallel import run_jobs
+from plantrl.parallel import resolve_backend, run_jobs
 from plantrl.policies.drivers import PlanTDriver
 from plantrl.policies.expert import Expert, ExpertConfig
 
@@ -178,8 +178,17 @@ def collect_route(
     return {"arrays": arrays, "summary": summary}
 
 
-def _worker(job: tuple[str, int, str | None, bool]) -> dict[str, Any]:
-    return collect_route(*job)
+def _worker(job: tuple[str, int, str | None, bool, str]) -> dict[str, Any]:
+    """One route, its shard written here (atomically), so that only its index entry travels
+    back to the process that owns the folder: no large arrays through a pool or Ray."""
+    scenario, seed, learner, map_raster, out_dir = job
+    out = collect_route(scenario, seed, learner, map_raster)
+    s = out["summary"]
+    if out["arrays"]:
+        atomic.write_bytes(
+            Path(out_dir) / "shards" / shard_name(scenario, seed), _npz_bytes(out["arrays"], s)
+        )
+    return s
 
 
 def shard_name(scenario: str, seed: int) -> str:
@@ -213,10 +222,12 @@ def collect(
     limit: int | None = None,
     learner: Path | None = None,
     map_raster: bool = False,
+    backend: str | None = None,
 ) -> dict[str, Any]:
     """Record a suite split into ``out_dir``; with ``learner`` (a PlanT checkpoint or BC run
     folder) the learner drives and the expert labels (one DAgger round). ``map_raster``
-    records the map raster too; one dataset folder holds routes of one setting."""
+    records the map raster too; one dataset folder holds routes of one setting. ``backend``:
+    ``local`` worker processes or ``ray`` tasks (``plantrl/parallel.py``)."""
     learner_key = None
     if learner is not None:
         from plantrl.policies import checkpoint  # torch: only when a model drives
@@ -224,6 +235,7 @@ def collect(
         learner_key = str(checkpoint.resolve(learner))
     if split == "probe":
         raise ValueError("probe seeds are for the insight probes only, never for data collection")
+    backend = resolve_backend(backend, workers)
     pairs = get_suite(suite).pairs(split)
     if limit is not None:
         pairs = pairs[:limit]
@@ -241,7 +253,7 @@ def collect(
             have = "with" if rasters == {True} else "without"
             raise ValueError(f"{out_dir}: holds routes recorded {have} map rasters; use a new --out")
         todo = [
-            (s, seed, learner_key, map_raster)
+            (s, seed, learner_key, map_raster, str(out_dir))
             for s, seed in pairs
             if shard_name(s, seed) not in index["routes"]
         ]
@@ -249,19 +261,15 @@ def collect(
         new_samples = 0
         with tqdm(total=len(pairs), initial=len(pairs) - len(todo), desc="collect", unit="route") as bar:
 
-            def record(out: dict[str, Any]) -> None:
+            def record(s: dict[str, Any]) -> None:
                 nonlocal new_samples
-                s = out["summary"]
-                name = shard_name(s["scenario"], s["seed"])
-                if out["arrays"]:
-                    atomic.write_bytes(out_dir / "shards" / name, _npz_bytes(out["arrays"], s))
-                index["routes"][name] = s
+                index["routes"][shard_name(s["scenario"], s["seed"])] = s
                 atomic.write_json(out_dir / "index.json", index)
                 new_samples += s["samples"]
                 bar.update(1)
                 bar.set_postfix(samples=sum(r["samples"] for r in index["routes"].values()))
 
-            for out in run_jobs(_worker, todo, workers):
+            for out in run_jobs(_worker, todo, workers, backend):
                 record(out)
         elapsed = time.perf_counter() - start
         routes = index["routes"].values()

@@ -48,6 +48,7 @@ class DAggerConfig:
     split: str = "train"
     routes: int | None = None  # the first N routes of the split per round (None: all)
     workers: int = 2  # rollout processes: one per core
+    backend: str | None = None  # the rounds' rollouts: "local" or "ray" (None: RAY_ADDRESS decides)
     # Optimizer steps per stage (BC, then each round) instead of the timed budget, to repeat
     # a run's step counts (its dagger.json lists them) on another seed or base.
     stage_steps: tuple[int, ...] = ()
@@ -112,6 +113,7 @@ def train_dagger(
                     limit=cfg.routes,
                     learner=learner,
                     map_raster=map_raster,
+                    backend=cfg.backend,
                 )
                 stage["collect_s"] = spent.get((k, "collect_s"), 0.0) + time.perf_counter() - t0
                 datasets.append(data_dir)

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# Set up, then run the checks: ruff (lint and format), mypy, and the test suite.
+# Set up (with the Ray extra), then run the checks: ruff (lint and format), mypy, and the
+# test suite.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/setup.sh
+PLANTRL_EXTRAS=dev,ray bash scripts/setup.sh  # the Ray backend's tests run too
 . .venv/bin/activate
 ruff check .
 ruff format --check .
