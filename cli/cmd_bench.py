@@ -1,17 +1,17 @@
-"""``plantrl bench world | ppo``: the speed benchmarks (``bench/``)."""
+"""``plantrl bench world | ppo | backends``: the speed benchmarks (``bench/``)."""
 
 from __future__ import annotations
 
 import argparse
 import json
 
-from plantrl.bench import ppo_speed, world_speed
+from plantrl.bench import backend_speed, ppo_speed, world_speed
 from plantrl.cli.args import add_model_preset
 
 
 def add_commands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("bench", help="speed benchmarks")
-    p.add_argument("what", choices=["world", "ppo"])
+    p.add_argument("what", choices=["world", "ppo", "backends"])
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument(
         "--seconds", type=float, default=3.0, help="world: wall time per measurement (at least one episode)"
@@ -28,11 +28,17 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
         "--critic-token", default="value", choices=["value", "plan"], help="ppo: what the critic reads"
     )
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--driver", default="expert", help="backends: the driver evaluated")
+    p.add_argument("--routes", type=int, default=200, help="backends: short/test routes per run")
+    p.add_argument("--workers", type=int, default=2, help="backends: worker processes or Ray CPUs")
+    p.add_argument("--runs", type=int, default=3, help="backends: runs per backend")
     p.set_defaults(fn=cmd_bench)
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    if args.what == "ppo":
+    if args.what == "backends":
+        result = backend_speed.run(args.driver, args.routes, args.workers, args.runs)
+    elif args.what == "ppo":
         result = ppo_speed.run(
             args.model_preset, args.decisions, args.n_envs, args.vec_env, args.threads, args.critic_token
         )

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import sys
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -14,23 +14,9 @@ import pytest
 from plantrl.cli import main
 from plantrl.eval.closed_loop import evaluate
 from plantrl.il_pretrain.collect import collect
-from plantrl.parallel import RAY_OBJECT_STORE_BYTES, run_jobs
+from plantrl.parallel import run_jobs
 
 ray = pytest.importorskip("ray")  # the [ray] extra; scripts/test.sh installs it
-
-
-@pytest.fixture(scope="module")
-def ray_instance() -> Iterator[None]:
-    """One local Ray instance for every test here: it takes seconds to start."""
-    if not ray.is_initialized():
-        ray.init(
-            num_cpus=2,
-            include_dashboard=False,
-            log_to_driver=False,
-            object_store_memory=RAY_OBJECT_STORE_BYTES,
-        )
-    yield
-    ray.shutdown()
 
 
 def _sorted_rows(folder: Path) -> list[str]:
@@ -41,13 +27,30 @@ def _square(x: int) -> int:
     return x * x
 
 
-def test_ray_runs_every_job_once_in_chunks(ray_instance: None) -> None:
+def test_ray_runs_every_job_once_in_chunks(ray_address: str) -> None:
     assert sorted(run_jobs(_square, list(range(37)), workers=2, backend="ray")) == [x * x for x in range(37)]
     assert list(run_jobs(_square, [], workers=2, backend="ray")) == []
 
 
+def _square_but_die_once(job: tuple[int, str]) -> int:
+    """Job 5 kills its worker process the first time it runs, as a dying node would."""
+    x, marker = job
+    if x == 5 and not os.path.exists(marker):
+        Path(marker).touch()
+        os._exit(1)
+    return x * x
+
+
+def test_a_killed_ray_worker_costs_only_its_chunk(tmp_path: Path, ray_address: str) -> None:
+    marker = str(tmp_path / "died")
+    jobs = [(x, marker) for x in range(20)]
+    got = list(run_jobs(_square_but_die_once, jobs, workers=2, backend="ray"))
+    assert os.path.exists(marker), "the worker must have died once"
+    assert sorted(got) == [x * x for x in range(20)]  # every job once: the chunk ran again
+
+
 @pytest.mark.slow
-def test_evaluate_on_ray_gives_the_local_rows(tmp_path: Path, ray_instance: None) -> None:
+def test_evaluate_on_ray_gives_the_local_rows(tmp_path: Path, ray_address: str) -> None:
     local = evaluate("expert", "short", "val", tmp_path / "local", workers=2, limit=20, backend="local")
     on_ray = evaluate("expert", "short", "val", tmp_path / "ray", workers=2, limit=20, backend="ray")
     assert _sorted_rows(tmp_path / "local") == _sorted_rows(tmp_path / "ray")
@@ -55,7 +58,7 @@ def test_evaluate_on_ray_gives_the_local_rows(tmp_path: Path, ray_instance: None
 
 
 @pytest.mark.slow
-def test_collect_on_ray_writes_the_local_shards(tmp_path: Path, ray_instance: None) -> None:
+def test_collect_on_ray_writes_the_local_shards(tmp_path: Path, ray_address: str) -> None:
     collect("short", "train", tmp_path / "local", workers=2, limit=10, backend="local")
     collect("short", "train", tmp_path / "ray", workers=2, limit=10, backend="ray")
 
@@ -67,7 +70,7 @@ def test_collect_on_ray_writes_the_local_shards(tmp_path: Path, ray_instance: No
     assert index[0] == index[1]
 
 
-def test_evaluate_on_ray_resumes_after_a_torn_write(tmp_path: Path, ray_instance: None) -> None:
+def test_evaluate_on_ray_resumes_after_a_torn_write(tmp_path: Path, ray_address: str) -> None:
     out = tmp_path / "lf"
     first = evaluate("lane-follower", "short", "val", out, workers=2, limit=4, backend="ray")
     lines = (out / "routes.jsonl").read_text().splitlines()

@@ -66,24 +66,21 @@ def _index_routes(d: Path) -> int:
 
 
 @pytest.mark.slow
-def test_a_killed_collection_resumes_without_loss_or_duplicates(tmp_path: Path) -> None:
+@pytest.mark.parametrize("backend", ["local", "ray"])
+def test_a_killed_collection_resumes_without_loss_or_duplicates(
+    tmp_path: Path, backend: str, request: pytest.FixtureRequest
+) -> None:
     fresh = collect("short", "train", tmp_path / "fresh", workers=1, limit=6)
     killed = tmp_path / "killed"
-    cmd = [
-        sys.executable,
-        "-m",
-        "plantrl.cli",
-        "collect",
-        "--split",
-        "train",
-        "--out",
-        str(killed),
-        "--workers",
-        "1",
-        "--limit",
-        "6",
-    ]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    cmd = [sys.executable, "-m", "plantrl.cli", "collect", "--split", "train", "--out", str(killed)]
+    cmd += ["--limit", "6", "--backend", backend]
+    env = dict(os.environ)
+    if backend == "ray":  # join the session's Ray instance; 6 "workers" make one-route tasks
+        env["RAY_ADDRESS"] = request.getfixturevalue("ray_address")
+        cmd += ["--workers", "6"]
+    else:
+        cmd += ["--workers", "1"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
     deadline = time.time() + 60
     while _index_routes(killed) < 2 and time.time() < deadline:
         time.sleep(0.05)
