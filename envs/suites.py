@@ -54,14 +54,18 @@ class Suite:
     def packaged(self) -> bool:
         return bool(self.source) and Path(self.source).parent == SUITE_DIR
 
-    def pairs(self, split: str) -> list[tuple[str, int]]:
+    def seeds(self, split: str) -> list[int]:
+        """The seeds every scenario of the suite runs in ``split``."""
         if split not in SPLITS:
             raise ValueError(f"unknown split {split!r}; known: {list(SPLITS)}")
         n = self.per_scenario.get(split, 0)
         if n == 0:
             raise ValueError(f"suite {self.name!r} has no {split} seeds")
+        return [self.base[split] + i for i in range(n)]
+
+    def pairs(self, split: str) -> list[tuple[str, int]]:
         # round robin over the scenarios, so the first k pairs mix every family
-        return [(scenario, self.base[split] + i) for i in range(n) for scenario in self.scenarios]
+        return [(scenario, seed) for seed in self.seeds(split) for scenario in self.scenarios]
 
 
 def packaged_suites() -> dict[str, Suite]:

@@ -56,11 +56,8 @@ NO_CARS = remove(Selector(kind="car"), missing_ok=True)
 
 def probe_seeds(n: int | None = None, suite: str = "short") -> list[int]:
     """The first ``n`` probe seeds of a suite (a packaged name or a suite file), all by default."""
-    s = get_suite(suite)
-    count = s.per_scenario.get("probe", 0)
-    if count == 0:
-        raise ValueError(f"suite {s.name!r} has no probe seeds")
-    return [s.base["probe"] + i for i in range(count if n is None else min(n, count))]
+    seeds = get_suite(suite).seeds("probe")
+    return seeds if n is None else seeds[: max(n, 0)]
 
 
 # ---------------------------------------------------------------------------- geometry

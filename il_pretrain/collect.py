@@ -269,8 +269,8 @@ def collect(
                 bar.update(1)
                 bar.set_postfix(samples=sum(r["samples"] for r in index["routes"].values()))
 
-            for out in run_jobs(_worker, todo, workers, backend):
-                record(out)
+            for summary in run_jobs(_worker, todo, workers, backend):
+                record(summary)
         elapsed = time.perf_counter() - start
         routes = index["routes"].values()
         return {
