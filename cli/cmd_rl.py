@@ -4,16 +4,14 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 from pathlib import Path
-from typing import Any
 
 from plantrl.cli.args import int_list
 from plantrl.rl_finetune.finetune import finetune
 from plantrl.rl_finetune.finetune_config import FinetuneConfig
 from plantrl.rl_finetune.soup import RunsFailed
-from plantrl.settings import build, merge, parse_assignments
+from plantrl.settings import override
 
 
 def add_commands(sub: argparse._SubParsersAction) -> None:
@@ -43,19 +41,19 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
 def finetune_config(settings: list[str], decisions: int | None, seeds: str | None) -> FinetuneConfig:
     """The defaults with the command line's changes. Two short spellings stay accepted:
     ``reward.TERM=W`` for ``reward.weights.TERM=W``, and ``seed=N`` for ``seeds=[N]``."""
-    changes: dict[str, Any] = parse_assignments(
-        f"reward.weights.{s.removeprefix('reward.')}"
-        if s.startswith("reward.") and not s.startswith("reward.weights.")
-        else s
-        for s in settings
-    )
-    if "seed" in changes:
-        changes["seeds"] = [changes.pop("seed")]
+    items = [_long_spelling(s) for s in settings]
     if decisions is not None:
-        changes["total_decisions"] = decisions
+        items.append(f"total_decisions={decisions}")
     if seeds is not None:
-        changes["seeds"] = list(int_list("--seeds", seeds))
-    return build(FinetuneConfig, merge(dataclasses.asdict(FinetuneConfig()), changes))
+        items.append(f"seeds={list(int_list('--seeds', seeds))}")
+    return override(FinetuneConfig(), items)
+
+
+def _long_spelling(item: str) -> str:
+    if item.startswith("reward.") and not item.startswith("reward.weights."):
+        return "reward.weights." + item.removeprefix("reward.")
+    key, sep, value = item.partition("=")
+    return f"seeds=[{value}]" if key == "seed" and sep else item
 
 
 def cmd_finetune(args: argparse.Namespace) -> int:
