@@ -77,7 +77,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     summary = evaluate(
         args.driver, suite, args.split, out, workers=args.workers, limit=args.limit, backend=args.backend
     )
-    keys = ("ds", "rc", "is", "nds", "success_rate", "post_crash_m")
+    keys = ("ds", "rc", "is", "nds", "success_rate", "post_crash_m", "min_speed_factor")
     print(
         json.dumps(
             {k: round(summary[k], 3) for k in keys} | {"collisions_per_km": summary["collisions_per_km"]}

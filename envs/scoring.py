@@ -8,14 +8,16 @@ Per route (FACTS.md):
 - RC: route completion in percent (``progress_pct`` when the episode ended);
 - IS: the product of penalty factors, one per counted infraction: collision with a
   pedestrian 0.5, a vehicle (emergency vehicles included) 0.6, a static or layout object
-  0.65; red light 0.7; stop sign 0.8; scenario timeout 0.7; failure to yield 0.7; and the
-  outside-route-lanes factor ``1 - pct/100``. CARLA's min-speed factor is not computed (our
-  traffic gives no reference speed for it); it is 1;
+  0.65; red light 0.7; stop sign 0.8; scenario timeout 0.7; failure to yield 0.7; the
+  outside-route-lanes factor ``1 - pct/100``; and per minimum-speed checkpoint below 100 %
+  (``envs/events.py``) ``1 - 0.3 (1 - pct/100)`` (``min_speed_factor``);
 - DS = RC x IS;
 - NDS (TF++): with ``d`` = driven route km (RC/100 x route length), ``RC x prod_j
-  (0.2 p_j)^(n_j / d) x outside-lanes factor``, so a constant infraction rate per km does
-  not sink long routes;
-- success: the route completed with IS = 1 (Bench2Drive);
+  (0.2 p_j)^(n_j / d) x outside-lanes factor x min-speed factor``, so a constant infraction
+  rate per km does not sink long routes. On a 200 m route one infraction already makes the
+  exponent 5, so NDS there is close to RC on clean routes and close to 0 otherwise;
+- success: the route completed with no infraction that Bench2Drive counts, i.e. IS = 1
+  leaving out the min-speed factor (Bench2Drive has no minimum-speed test);
 - collisions while the ego stands (below 0.1 m/s) are kept apart
   (``standing_collisions``) and carry no penalty;
 - ``post_crash_m`` (ours): per counted collision, the distance from the impact to the first
@@ -36,6 +38,8 @@ COLLISION_FACTOR = {"pedestrian": 0.5, "vehicle": 0.6, "emergency": 0.6, "static
 RULE_FACTOR = {"red_lights": 0.7, "stop_signs": 0.8, "scenario_timeouts": 0.7, "failed_to_yield": 0.7}
 COLLISION_CLASSES = ("vehicle", "pedestrian", "static")  # what collisions per km is reported by
 NDS_SCALE = 0.2
+MIN_SPEED_PENALTY = 0.7  # statistics_manager.py: PENALTY_PERC_DICT[MIN_SPEED_INFRACTION]
+MIN_SPEED_END_FRACTION = 0.95  # MinimumSpeedRouteTest.terminate: the last checkpoint past this
 
 
 def collision_class(other_class: str) -> str:
@@ -62,6 +66,9 @@ class RouteResult:
     failed_to_yield: int
     scenario_timeouts: int
     outside_lanes_pct: float
+    outside_lanes_m: float  # route progress made outside the route's lanes
+    min_speed_pct: list[float]  # per scored checkpoint: ego speed as % of the traffic's
+    min_speed_factor: float
     post_crash_m: list[float]
     ended_by: str
     sim_time_s: float
@@ -76,6 +83,12 @@ class RouteResult:
     def from_dict(cls, d: dict[str, Any]) -> RouteResult:
         d = dict(d)
         d["is_"] = d.pop("is")
+        missing = sorted({f for f in cls.__dataclass_fields__ if f != "extra"} - set(d))
+        if missing:
+            raise ValueError(
+                f"route {d.get('scenario')}/{d.get('seed')} was scored by another plantrl (no "
+                f"{missing}); evaluate into a new folder"
+            )
         return cls(**d)
 
 
@@ -111,15 +124,16 @@ def route_result(
     factors = sorted(by_factor.items())
     outside = float(last["outside_lanes_pct"])
     lane_factor = max(0.0, 1.0 - outside / 100.0)
-    is_ = float(np.prod([f**n for f, n in factors]) if factors else 1.0) * lane_factor
+    min_speed = min_speed_checkpoints(steps)
+    speed_factor = min_speed_factor(min_speed)
+    is_without_speed = float(np.prod([f**n for f, n in factors]) if factors else 1.0) * lane_factor
+    is_ = is_without_speed * speed_factor
+    infraction_free = is_without_speed >= 1.0 - 1e-12
     ds = rc * is_
     km = rc / 100.0 * length / 1000.0
     if km > 0:
-        nds = (
-            rc
-            * float(np.prod([(NDS_SCALE * f) ** (n / km) for f, n in factors]) if factors else 1.0)
-            * lane_factor
-        )
+        infractions = float(np.prod([(NDS_SCALE * f) ** (n / km) for f, n in factors])) if factors else 1.0
+        nds = rc * infractions * lane_factor * speed_factor
     else:
         nds = 0.0
     post = [float(p["distance_m"]) for s in steps for p in s["post_crash_stops"]]
@@ -135,10 +149,13 @@ def route_result(
         is_=is_,
         ds=ds,
         nds=nds,
-        success=bool(last["completed"] and is_ >= 1.0 - 1e-12),
+        success=bool(last["completed"] and infraction_free),
         collisions=counts,
         standing_collisions=standing,
         outside_lanes_pct=outside,
+        outside_lanes_m=float(last["outside_lanes_m"]),
+        min_speed_pct=min_speed,
+        min_speed_factor=speed_factor,
         post_crash_m=post,
         ended_by=ended,
         sim_time_s=float(last["t"]),
@@ -146,4 +163,21 @@ def route_result(
         stop_signs=rules["stop_signs"],
         failed_to_yield=rules["failed_to_yield"],
         scenario_timeouts=rules["scenario_timeouts"],
+    )
+
+
+def min_speed_checkpoints(steps: list[dict[str, Any]]) -> list[float]:
+    """The scored minimum-speed checkpoints of an episode: those closed on the way, and the
+    open one if the route ended past 95 % of its length (``MinimumSpeedRouteTest``)."""
+    closed = [float(p) for s in steps for p in s["min_speed_checkpoints"]]
+    last = steps[-1]
+    if last["progress_pct"] / 100.0 > MIN_SPEED_END_FRACTION:
+        closed.append(float(last["min_speed_open_pct"]))
+    return closed
+
+
+def min_speed_factor(percentages: list[float]) -> float:
+    """Leaderboard 2.0's penalty: ``1 - (1 - 0.7)(1 - pct/100)`` per checkpoint below 100 %."""
+    return float(
+        np.prod([1.0 - (1.0 - MIN_SPEED_PENALTY) * (1.0 - p / 100.0) for p in percentages if p < 100.0])
     )

@@ -115,6 +115,7 @@ class World:
         rows = np.arange(n)
         self._update_coordinates(rows, with_lanes=True)
         self.tracker: EventTracker | None = None
+        self._background = np.zeros(0, dtype=bool)
         self._route_hint = 0
         self._rows_key = b""
         self._rows_cache: _Rows | None = None
@@ -425,8 +426,28 @@ class World:
             for row, impact, speed, pos in hits
         ]
         self.tracker.tick(
-            events, self.t, SIM_DT, float(a.speed[e]), moved_m, route_s, dist, on_route, contacts
+            events,
+            self.t,
+            SIM_DT,
+            float(a.speed[e]),
+            moved_m,
+            route_s,
+            dist,
+            on_route,
+            contacts,
+            ego_xy=a.position[e],
+            traffic_speed=self.background_speed(),
         )
+
+    def background_speed(self) -> float | None:
+        """The mean speed of the background traffic (the IDM cars tagged ``traffic``, as
+        CARLA's ``MinimumSpeedRouteTest`` takes every vehicle whose role is "background"),
+        or None when there is none."""
+        a = self.actors
+        if len(self._background) != len(a):  # traffic spawners append rows
+            self._background = np.array([tag == "traffic" for tag in a.tag], dtype=bool)
+        rows = self._background & a.alive & (a.behaviour == _IDM)
+        return float(a.speed[rows].mean()) if rows.any() else None
 
     def ego_route(self) -> tuple[int, float, float]:
         """(centreline index, arc length, distance) of the ego's projection on its route;

@@ -1,5 +1,7 @@
 """Suite metrics from per-route results (``envs/scoring.py``): the mean of DS, RC, IS and
-NDS over routes, the success rate in percent, collisions per km by class (all counted
+NDS over routes, of the min-speed factor and of the outside-lanes percentage; the mean
+min-speed percentage over all scored checkpoints and how many fell below 100 %; the success
+rate in percent, collisions per km by class (all counted
 collisions over all driven km), the mean ``post_crash_m`` over all collisions, and the same
 keys per family; and the paired bootstrap interval of a DS difference.
 """
@@ -32,12 +34,18 @@ def _summary(results: list[RouteResult]) -> dict[str, Any]:
         per_km[cls] = n / km if km > 0 else 0.0
     per_km["all"] = sum(per_km[c] for c in COLLISION_CLASSES)
     post = [d for r in results for d in r.post_crash_m]
+    checkpoints = [p for r in results for p in r.min_speed_pct]
     return {
         "routes": len(results),
         "ds": float(np.mean([r.ds for r in results])),
         "rc": float(np.mean([r.rc for r in results])),
         "is": float(np.mean([r.is_ for r in results])),
         "nds": float(np.mean([r.nds for r in results])),
+        "min_speed_factor": float(np.mean([r.min_speed_factor for r in results])),
+        # the scored checkpoints: the mean percentage, and how many fell below 100 %
+        "min_speed_pct": float(np.mean(checkpoints)) if checkpoints else 100.0,
+        "min_speed_infractions": int(sum(p < 100.0 for p in checkpoints)),
+        "outside_lanes_pct": float(np.mean([r.outside_lanes_pct for r in results])),
         "success_rate": 100.0 * float(np.mean([r.success for r in results])),
         "collisions_per_km": per_km,
         "post_crash_m": float(np.mean(post)) if post else 0.0,

@@ -12,7 +12,7 @@ every other driver:
   check against oncoming traffic says the whole manoeuvre fits with margin; once begun,
   the manoeuvre is kept;
 - oncoming cars cutting over the centre line: the path moves right, as far as the room to
-  the road's edge allows;
+  the nearest standing object on the right (read from the world) allows, at most 1.2 m;
 - emergency vehicles: within 90 m behind, it pulls 1.8 m right and slows to 2 m/s until the
   vehicle has passed; it does not enter a junction an emergency vehicle is about to cross.
 
@@ -36,9 +36,13 @@ from plantrl.envs.world import World
 # IDM for the ego (same model as the traffic, tuned a little firmer)
 A_MAX, B_COMF, TIME_GAP, JAM = 2.0, 3.0, 1.2, 3.0
 CORRIDOR_MARGIN = 0.4  # m of lateral clearance the corridor keeps on each side
+# standing objects do not move toward the path, so less clearance suffices; with 0.4 m a
+# fence 1.6 m right of the lane centre (0.4 m into a 4 m lane) would stop the ego for good
+STANDING_MARGIN = 0.2
 BYPASS_OFFSET = 4.0  # m left: the next lane
 RAMP_IN, RAMP_OUT = 12.0, 10.0  # m over which the path moves out and back
 LOOK_AHEAD = 80.0
+MAX_MAKE_ROOM_M = 1.2  # with nothing beside it, the ego keeps its body within 0.2 m of its lane
 
 
 @dataclass(frozen=True)
@@ -183,7 +187,7 @@ class Expert:
         half_w_ego = 0.5 * float(world.actors.width[world.ego])
         half_l_ego = 0.5 * float(world.actors.length[world.ego])
         off = offsets(objs["s"])
-        reach = half_w_ego + objs["half_w"] + CORRIDOR_MARGIN
+        reach = half_w_ego + objs["half_w"] + np.where(objs["still"], STANDING_MARGIN, CORRIDOR_MARGIN)
         inside = np.abs(objs["d"] - off) < reach
         if self.cfg.foresight:  # where walking pedestrians will be in 3 s
             d_pred = objs["d"] + np.where(objs["walking"], objs["lateral_speed"] * 3.0, 0.0)
@@ -198,16 +202,28 @@ class Expert:
         return max(gap, 0.0), float(max(objs["v_along"][i], 0.0))
 
     def _invading_shift(self, world: World, objs: dict[str, np.ndarray], s0: float) -> float:
-        """Move right, away from oncoming cars over the centre line (at most 1.2 m)."""
+        """Move right, away from oncoming cars over the centre line, as far as the room to the
+        nearest standing object on the right (a fence, a parked car) allows, and at most
+        ``MAX_MAKE_ROOM_M``."""
         if objs["row"].size == 0 or not self.cfg.bypass:
             return 0.0
         assert world.ego is not None
         half_w_ego = 0.5 * float(world.actors.width[world.ego])
-        near = objs["oncoming"] & (objs["s"] > s0 - 5) & (objs["s"] < s0 + 35) & (objs["d"] > 0)
+        window = (objs["s"] > s0 - 5) & (objs["s"] < s0 + 35)
+        near = objs["oncoming"] & window & (objs["d"] > 0)
         if not near.any():
             return 0.0
         intrusion = half_w_ego + CORRIDOR_MARGIN - (objs["d"][near] - objs["half_w"][near])
-        return -float(np.clip(intrusion.max(), 0.0, 1.2))
+        return -float(np.clip(intrusion.max(), 0.0, self._room_right(objs, window, half_w_ego)))
+
+    def _room_right(self, objs: dict[str, np.ndarray], window: np.ndarray, half_w_ego: float) -> float:
+        """How far right the path may move before its corridor touches a standing object on
+        the right along ``window`` (so ``_leader`` does not then stop for that object)."""
+        right = objs["still"] & window & (objs["d"] < 0)
+        if not right.any():
+            return MAX_MAKE_ROOM_M
+        inner_edge = np.min(-objs["d"][right] - objs["half_w"][right])
+        return float(np.clip(inner_edge - half_w_ego - STANDING_MARGIN - 0.05, 0.0, MAX_MAKE_ROOM_M))
 
     def _maybe_start_bypass(
         self, world: World, objs: dict[str, np.ndarray], s0: float, cruise: float

@@ -26,11 +26,14 @@
 
   ``plan``: a Gaussian over the full plan, one log-std for the path head's 40 numbers and
   one for the waypoint head's 16;
-  ``speed_lateral``: a Gaussian over two numbers read off the plan, the target speed
-  ``4 * (wp[3] - wp[2]).x`` and the path's lateral offset at ``LATERAL_POINT`` m; the sample
-  is the head's plan adjusted so that both read exactly the sampled values (waypoints
-  stretched along x, the path bent in a ramp up to that point). The adjustment is linear
-  and exact, so the stored action alone gives back the sample and its log-probability.
+  ``speed_lateral``: a Gaussian over two numbers read off the plan, the controllers' target
+  speed ``4 |wp[3] - wp[2]|`` and the path's lateral offset at ``LATERAL_POINT`` m; the
+  sample is the head's plan adjusted so that both read exactly the sampled values
+  (waypoints stretched along the head's own direction of travel, the path bent in a ramp up
+  to that point). A target speed cannot be negative: a sample below 0 becomes a stop, so
+  the speed is a Gaussian clipped at 0, whose log-probability at 0 is the mass of all
+  samples at or below it. The adjustment is exact, so the stored action alone gives back
+  the sample and its log-probability.
 
 Deterministic actions are the head's plan in both cases: before any update the policy
 drives exactly as the BC model does.
@@ -81,24 +84,36 @@ class PlanGaussian:
         return self.normal.entropy().sum(-1)
 
 
+STOPPED = 1e-4  # m/s: a read-back target speed at or below this is a clipped sample's stop
+
+
 def speed_lateral(plan: torch.Tensor) -> torch.Tensor:
-    """(B, 56) plans -> (B, 2): signed target speed (m/s) and lateral offset (m)."""
+    """(B, 56) plans -> (B, 2): the controllers' target speed ``|wp[3] - wp[2]| / 0.25 s``
+    (m/s, never negative) and the path's lateral offset at ``LATERAL_POINT`` (m)."""
     wp = plan[:, PATH_DIMS:].reshape(-1, N_WAYPOINTS, 2)
     path = plan[:, :PATH_DIMS].reshape(-1, N_PATH, 2)
-    speed = (wp[:, 3, 0] - wp[:, 2, 0]) / WAYPOINT_DT
+    speed = torch.linalg.vector_norm(wp[:, 3] - wp[:, 2], dim=-1) / WAYPOINT_DT
     return torch.stack([speed, path[:, LATERAL_POINT, 1]], dim=-1)
 
 
 def adjust_plan(plan: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
-    """The plan moved so that ``speed_lateral`` of the result equals ``target`` exactly."""
-    delta = target - speed_lateral(plan)
+    """The plan moved so that ``speed_lateral`` of the result equals ``target`` exactly, a
+    target speed below 0 taken as 0 (a stop)."""
+    speed = target[:, 0].clamp(min=0.0)
     wp = plan[:, PATH_DIMS:].reshape(-1, N_WAYPOINTS, 2).clone()
     path = plan[:, :PATH_DIMS].reshape(-1, N_PATH, 2).clone()
-    # waypoint i (0-based, at (i+1) * 0.25 s) moves (i+1) * 0.25 s * dv along x
+    step = wp[:, 3] - wp[:, 2]
+    norm = torch.linalg.vector_norm(step, dim=-1, keepdim=True)
+    forward = torch.tensor([1.0, 0.0], dtype=plan.dtype, device=plan.device).expand_as(step)
+    direction = torch.where(norm > 1e-9, step / norm.clamp(min=1e-9), forward)
+    # waypoint i (0-based, at (i+1) * 0.25 s) moves (i+1) * 0.25 s * dv along that direction,
+    # so wp[3] - wp[2] becomes (v_old + dv) * 0.25 s * direction: its length reads back v
+    dv = speed - norm[:, 0] / WAYPOINT_DT
     t = WAYPOINT_DT * torch.arange(1, N_WAYPOINTS + 1, dtype=plan.dtype, device=plan.device)
-    wp[..., 0] = wp[..., 0] + delta[:, :1] * t
+    wp = wp + (dv[:, None] * t)[..., None] * direction[:, None, :]
+    delta_lateral = target[:, 1:] - path[:, LATERAL_POINT, 1:]
     ramp = (torch.arange(N_PATH, dtype=plan.dtype, device=plan.device) / LATERAL_POINT).clamp(max=1.0)
-    path[..., 1] = path[..., 1] + delta[:, 1:] * ramp
+    path[..., 1] = path[..., 1] + delta_lateral * ramp
     return torch.cat([path.reshape(plan.shape[0], -1), wp.reshape(plan.shape[0], -1)], dim=1)
 
 
@@ -118,9 +133,16 @@ class SpeedLateralGaussian:
         return self.mean_plan
 
     def log_prob(self, actions: torch.Tensor) -> torch.Tensor:
-        return self.normal.log_prob(speed_lateral(actions)).sum(-1)
+        value = speed_lateral(actions)
+        per_dim = self.normal.log_prob(value)
+        # the speed is clipped at 0: a stop carries the mass of every sample at or below 0
+        below_zero = torch.special.log_ndtr(-self.normal.mean[:, 0] / self.normal.scale[:, 0])
+        speed = torch.where(value[:, 0] <= STOPPED, below_zero, per_dim[:, 0])
+        return speed + per_dim[:, 1]
 
     def entropy(self) -> torch.Tensor:
+        # the unclipped Gaussian's: the clipped one's is lower, by an amount PPO does not need
+        # (ent_coef is 0 by default)
         return self.normal.entropy().sum(-1)
 
 

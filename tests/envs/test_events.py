@@ -1,4 +1,5 @@
-"""Events with CARLA's definitions: repeat rule, off-route, bypass, deviation, timeouts."""
+"""Events with CARLA's definitions: collision counting, minimum speed, outside lanes, off-route,
+bypass, deviation, timeouts. Each count below follows from the rules by hand."""
 
 from __future__ import annotations
 
@@ -13,40 +14,133 @@ from plantrl.envs.scenes import Scene, add_ego, kmh, route_lanes, two_way_road
 from plantrl.envs.scripted import route_plan
 
 
-def _contact(other: int = 7):
-    return [(other, "vehicle", "car", 3.0, 3.0, np.zeros(2))]
+def _contact(other: int = 7, ego_speed: float = 3.0):
+    return [(other, "vehicle", "car", 3.0, ego_speed, np.zeros(2))]
 
 
-def test_same_actor_counts_again_only_after_5s_or_3m_since_they_touched() -> None:
-    tr = EventTracker(EventConfig(), route_length=100.0, route_timeout_s=1e9)
-    out = StepEvents()
-    tr.tick(out, 0.05, 0.05, 3.0, 0.1, 0.0, 0.0, True, _contact())
-    for k in range(2, 40):  # continuous contact, 1 m driven: still the same collision
-        tr.tick(out, 0.05 * k, 0.05, 3.0, 1.0 / 38, 0.0, 0.0, True, _contact())
-    assert len(out.collisions) == 1
-    tr.tick(out, 2.5, 0.05, 3.0, 0.0, 0.0, 0.0, True, [])  # apart
-    tr.tick(out, 4.0, 0.05, 3.0, 0.0, 0.0, 0.0, True, _contact())  # 2 s later: same one
-    assert len(out.collisions) == 1
-    tr.tick(out, 9.5, 0.05, 3.0, 0.0, 0.0, 0.0, True, _contact())  # 5.5 s after last contact
-    assert len(out.collisions) == 2
-    for k in range(1, 4):  # a scrape: contact goes on while the ego drives 3 m along
-        tr.tick(out, 9.5 + 0.05 * k, 0.05, 3.0, 1.2, 0.0, 0.0, True, _contact())
-    assert len(out.collisions) == 2
-    tr.tick(out, 9.7, 0.05, 3.0, 3.5, 0.0, 0.0, True, [])  # apart, and 3.5 m driven
-    tr.tick(out, 9.75, 0.05, 3.0, 0.0, 0.0, 0.0, True, _contact())
-    assert len(out.collisions) == 3
-    tr.tick(out, 9.8, 0.05, 3.0, 0.0, 0.0, 0.0, True, _contact(other=8))  # another actor
-    assert len(out.collisions) == 4
+class _Drive:
+    """A tracker fed tick by tick: the ego drives along x at ``speed`` (20 Hz ticks)."""
+
+    def __init__(self, speed: float = 4.0, route_length: float = 1000.0) -> None:
+        self.tracker = EventTracker(EventConfig(), route_length=route_length, route_timeout_s=1e9)
+        self.out = StepEvents()
+        self.speed = speed
+        self.t = 0.0
+        self.x = 0.0
+
+    def tick(self, contacts=(), traffic_speed: float | None = None, on_route: bool = True) -> None:
+        self.t += 0.05
+        moved = self.speed * 0.05
+        self.x += moved
+        self.tracker.tick(
+            self.out,
+            self.t,
+            0.05,
+            self.speed,
+            moved,
+            self.x,
+            0.0,
+            on_route,
+            list(contacts),
+            ego_xy=np.array([self.x, 0.0]),
+            traffic_speed=traffic_speed,
+        )
+
+    def run(self, seconds: float, **kw) -> None:
+        for _ in range(round(seconds / 0.05)):
+            self.tick(**kw)
+
+    @property
+    def counted(self) -> int:
+        return sum(not c.ego_standing for c in self.out.collisions)
+
+
+def test_the_same_actor_within_5_s_is_one_collision() -> None:
+    d = _Drive(speed=4.0)
+    d.tick(_contact(7))
+    d.run(2.0)  # 8 m on: the location memory is gone, the id memory is not (5 s)
+    d.tick(_contact(7))
+    assert d.counted == 1
+
+
+def test_a_second_actor_within_5_m_is_the_same_collision() -> None:
+    d = _Drive(speed=4.0)
+    d.tick(_contact(7))
+    d.run(0.5)  # 2 m on: within COLLISION_RADIUS of where the ego was at the counted one
+    d.tick(_contact(8))
+    assert d.counted == 1
+    d.run(1.0)  # 6.2 m from the counted place now: the location memory has ended
+    d.tick(_contact(8))
+    assert d.counted == 2
+
+
+def test_a_20_m_fence_scrape_counts_once_per_5_m() -> None:
+    # 4 m fence segments (envs/scenes.py:add_fence), one contact every tick at 5 m/s, 0.25 m a
+    # tick. CARLA's rules: the first contact counts at x = 0.25; each other segment is a new
+    # actor, so a contact counts again at the first tick more than 5 m from the last counted
+    # place: x = 5.5, 10.75, 16.0; at 20.0 the scrape has ended. 4 collisions.
+    d = _Drive(speed=5.0)
+    counted_at = []
+    while d.x < 20.0 - 1e-9:
+        before = d.counted
+        d.tick([(100 + int((d.x + 0.25) // 4.0), "layout", "fence", 5.0, 5.0, np.zeros(2))])
+        if d.counted > before:
+            counted_at.append(round(d.x, 2))
+    assert counted_at == [0.25, 5.5, 10.75, 16.0]
+    assert d.counted == 4
+
+
+def test_the_same_actor_after_6_s_and_6_m_counts_twice() -> None:
+    d = _Drive(speed=1.0)
+    d.tick(_contact(7))
+    d.run(6.0)  # 6 m and 6 s on: both memories have ended
+    d.tick(_contact(7))
+    assert d.counted == 2
+
+
+def test_a_standing_ego_counts_no_collision() -> None:
+    d = _Drive(speed=0.0)
+    for _ in range(10):
+        d.tick(_contact(7, ego_speed=0.05))
+    d.tick(_contact(8, ego_speed=0.05))
+    assert d.counted == 0
+    # logged for the data filter, once per actor as the memory says (the ego does not move)
+    assert [c.other_id for c in d.out.collisions] == [7]
+
+
+def test_min_speed_checkpoints_are_a_quarter_of_the_route_each() -> None:
+    # 400 m at 5 m/s beside traffic at 10 m/s: a checkpoint closes once progress is more
+    # than 100 m past its start (at 100.25, 200.5, 300.75 m), each at 50 %
+    d = _Drive(speed=5.0, route_length=400.0)
+    while d.x < 400.0 - 1e-9:
+        d.tick(traffic_speed=10.0)
+    assert d.out.min_speed_checkpoints == [50.0, 50.0, 50.0]
+    assert d.out.min_speed_open_pct == 50.0  # the last one, scored at the end of the route
+
+
+def test_min_speed_without_traffic_is_100_and_faster_is_above() -> None:
+    d = _Drive(speed=6.0, route_length=400.0)
+    d.run(17.0)  # 102 m, no traffic: the checkpoint closes at 100 %
+    d.run(17.0, traffic_speed=5.0)  # the next one at 120 %
+    assert d.out.min_speed_checkpoints == [100.0, 120.0]
+
+
+def test_outside_lanes_counts_route_progress_not_distance_driven() -> None:
+    d = _Drive(speed=4.0, route_length=100.0)
+    d.run(5.0)  # 20 m on the route
+    d.run(5.0, on_route=False)  # 20 m of progress outside the lanes
+    d.run(2.5)  # 10 m on the route
+    assert np.isclose(d.out.outside_lanes_m, 20.0) and np.isclose(d.out.outside_lanes_pct, 40.0)
 
 
 def test_post_crash_distance_until_stopped() -> None:
     tr = EventTracker(EventConfig(), route_length=100.0, route_timeout_s=1e9)
     out = StepEvents()
-    tr.tick(out, 0.05, 0.05, 5.0, 0.25, 0.0, 0.0, True, _contact())
+    tr.tick(out, 0.05, 0.05, 5.0, 0.25, 0.0, 0.0, True, _contact(), ego_xy=np.zeros(2), traffic_speed=None)
     for k in range(2, 12):  # 10 more ticks at 5 m/s: 2.5 m
-        tr.tick(out, 0.05 * k, 0.05, 5.0, 0.25, 0.0, 0.0, True, [])
+        tr.tick(out, 0.05 * k, 0.05, 5.0, 0.25, 0.0, 0.0, True, [], ego_xy=np.zeros(2), traffic_speed=None)
     assert not out.post_crash_stops
-    tr.tick(out, 0.6, 0.05, 0.05, 0.0, 0.0, 0.0, True, [])
+    tr.tick(out, 0.6, 0.05, 0.05, 0.0, 0.0, 0.0, True, [], ego_xy=np.zeros(2), traffic_speed=None)
     assert len(out.post_crash_stops) == 1
     assert np.isclose(out.post_crash_stops[0].distance_m, 2.5)
     assert np.isclose(out.post_crash_driving_m, 2.5)

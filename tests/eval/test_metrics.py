@@ -22,6 +22,9 @@ def _step(t, pct, length=200.0, driven=5.0, **kw):
         "failed_to_yield": [],
         "scenario_timeouts": [],
         "outside_lanes_pct": 0.0,
+        "outside_lanes_m": 0.0,
+        "min_speed_checkpoints": [],
+        "min_speed_open_pct": 100.0,
         "completed": False,
         "route_deviation": False,
         "blocked": False,
@@ -103,3 +106,28 @@ def test_paired_bootstrap_interval() -> None:
     assert r["ci_low"] < 10.0 < r["ci_high"] and r["ci_low"] > 0
     with pytest.raises(ValueError, match="at least 2 shared routes"):
         paired_bootstrap({("s", 1): 1.0}, {("t", 1): 1.0})
+
+
+def test_min_speed_checkpoints_multiply_into_is_ds_and_nds() -> None:
+    # checkpoints of 60 % and 120 % close on the way; the open one (80 %) is scored because the
+    # route ended past 95 %: factors 1 - 0.3 x 0.4 = 0.88 and 1 - 0.3 x 0.2 = 0.94
+    steps = [
+        _step(1, 30, min_speed_checkpoints=[60.0]),
+        _step(2, 70, min_speed_checkpoints=[120.0]),
+        _step(3, 100, completed=True, min_speed_open_pct=80.0),
+    ]
+    r = route_result("s", "F", 1, steps)
+    assert r.min_speed_pct == [60.0, 120.0, 80.0]
+    assert np.isclose(r.min_speed_factor, 0.88 * 0.94)
+    assert np.isclose(r.is_, 0.88 * 0.94) and np.isclose(r.ds, 100 * 0.88 * 0.94)
+    assert np.isclose(r.nds, 100 * 0.88 * 0.94)
+    assert r.success  # Bench2Drive's success has no minimum-speed test
+    # ended at 90 %: the open checkpoint is not scored (MinimumSpeedRouteTest.terminate)
+    short = route_result(
+        "s", "F", 1, [_step(1, 30, min_speed_checkpoints=[60.0]), _step(2, 90, min_speed_open_pct=10.0)]
+    )
+    assert short.min_speed_pct == [60.0] and np.isclose(short.min_speed_factor, 0.88)
+    summary = summarise([r, short])
+    assert summary["min_speed_infractions"] == 3 and np.isclose(
+        summary["min_speed_pct"], (60 + 120 + 80 + 60) / 4
+    )

@@ -23,7 +23,9 @@ from plantrl.policies.expert import Expert
 def test_expert_drives_cleanly_where_the_lane_follower_fails(scenario: str, seed: int) -> None:
     expert = run_route("expert", scenario, seed)
     naive = run_route("lane-follower", scenario, seed)
-    assert expert["success"] and expert["ds"] == pytest.approx(100.0)
+    # no infraction but the minimum-speed checkpoints (the expert waits where traffic moves)
+    assert expert["success"] and expert["rc"] == 100.0
+    assert expert["is"] == pytest.approx(expert["min_speed_factor"])
     assert naive["ds"] < 80.0
     if scenario == "construction_obstacle":
         assert naive["ended_by"] == "duration" and naive["rc"] < 60  # it waits behind the cones for ever
@@ -53,3 +55,24 @@ def test_a_driver_past_the_stop_point_of_a_stop_sign_is_told_to_stop_not_to_go()
     overshoot = [speed for to_line, speed in labels if 0.0 < to_line < 2.0]
     assert overshoot, "the follower must pass the line without stopping"
     assert max(overshoot) < 0.5  # until its centre crosses the line, the label is: stop
+
+
+@pytest.mark.parametrize(
+    "d, half_w, expected",
+    [
+        (None, 0.0, 1.2),  # nothing standing on the right: the cap
+        (-2.6, 0.15, 1.2),  # the packaged fence: 2.6 - 0.15 - 1.0 - 0.2 - 0.05
+        (-1.6, 0.15, 0.2),  # the same fence 1 m closer
+        (-3.2, 1.0, 0.95),  # a parked car on the verge
+        (3.0, 0.15, 1.2),  # a fence on the left leaves the right free
+    ],
+)
+def test_the_room_to_make_way_is_read_from_what_stands_on_the_right(d, half_w, expected) -> None:
+    objs = {
+        "d": np.array([] if d is None else [d]),
+        "half_w": np.array([] if d is None else [half_w]),
+        "s": np.array([] if d is None else [20.0]),
+        "still": np.array([] if d is None else [True], dtype=bool),
+    }
+    window = objs["s"] > 0
+    assert Expert()._room_right(objs, window, half_w_ego=1.0) == pytest.approx(expected)

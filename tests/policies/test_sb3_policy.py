@@ -12,11 +12,12 @@ import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import DummyVecEnv
 
+from plantrl.envs.controllers import target_speed_from_waypoints
 from plantrl.envs.env import PlanTDrivingEnv
 from plantrl.envs.plan import Plan
 from plantrl.policies import checkpoint
 from plantrl.policies.plant import PlanT, plan_vector
-from plantrl.policies.sb3_policy import PlanTPolicy, adjust_plan, speed_lateral
+from plantrl.policies.sb3_policy import PlanTPolicy, SpeedLateralGaussian, adjust_plan, speed_lateral
 
 SCENARIO = "parked_obstacle"
 
@@ -79,17 +80,39 @@ def test_the_low_dimensional_adjustment_is_exact_and_its_log_prob_consistent(bc_
     torch.manual_seed(1)
     plan = torch.randn(5, 56)
     target = torch.randn(5, 2) * 3
-    assert torch.allclose(speed_lateral(adjust_plan(plan, target)), target, atol=1e-5)
+    assert (target[:, 0] < 0).any() and (target[:, 0] > 0).any()
+    clipped = torch.stack([target[:, 0].clamp(min=0), target[:, 1]], dim=-1)
+    assert torch.allclose(speed_lateral(adjust_plan(plan, target)), clipped, atol=1e-5)
     ppo = _ppo(bc_checkpoint, "speed_lateral")
     obs = ppo.policy.obs_to_tensor(_recorded_observations(2)[1])[0]
     actions, _, log_prob = ppo.policy(obs)
     dist = ppo.policy.distribution(ppo.policy.mean_plan(obs), obs)
     u = speed_lateral(actions)
+    assert (u[:, 0] > 0).all()  # no clipped sample here: the plain Gaussian density
     expected = (
         torch.distributions.Normal(speed_lateral(dist.mode()), ppo.policy.log_std.exp()).log_prob(u).sum(-1)
     )
     assert torch.allclose(log_prob, expected, atol=1e-5)
     assert not torch.allclose(actions, dist.mode())  # it did sample
+
+
+def test_the_sampled_speed_is_the_controllers_target_and_a_negative_one_a_stop() -> None:
+    torch.manual_seed(2)
+    plan = torch.randn(4, 56)
+    target = torch.tensor([[3.0, 0.5], [0.7, -1.0], [-0.5, 0.2], [-4.0, 0.0]])
+    moved = adjust_plan(plan, target)
+    waypoints = moved[:, 40:].reshape(4, 8, 2).numpy()
+    controller = [target_speed_from_waypoints(w) for w in waypoints]
+    # what the controllers will drive at: the sample itself, and a stop for samples below 0
+    assert np.allclose(controller, [3.0, 0.7, 0.0, 0.0], atol=1e-5)
+    # the log-probability of a stop is the mass of every sample at or below 0
+    mean, std = torch.tensor([[2.0, 0.0]]).expand(4, 2), torch.tensor([0.5, 0.3])
+    dist = SpeedLateralGaussian(adjust_plan(plan, mean), std)
+    got = dist.log_prob(moved)
+    lateral = torch.distributions.Normal(0.0, 0.3).log_prob(target[:, 1])
+    stop = torch.log(torch.distributions.Normal(2.0, 0.5).cdf(torch.tensor(0.0)))
+    speed = torch.distributions.Normal(2.0, 0.5).log_prob(target[:2, 0])
+    assert torch.allclose(got, torch.cat([speed, stop.expand(2)]) + lateral, atol=1e-3)
 
 
 def test_the_value_loss_reaches_the_critic_only(bc_checkpoint: Path) -> None:
