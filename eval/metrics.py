@@ -42,6 +42,8 @@ def _summary(results: list[RouteResult]) -> dict[str, Any]:
         "is": float(np.mean([r.is_ for r in results])),
         "nds": float(np.mean([r.nds for r in results])),
         "min_speed_factor": float(np.mean([r.min_speed_factor for r in results])),
+        # Bench2Drive's DS has no minimum-speed test; the factor is never 0 (0.7 per checkpoint at worst)
+        "ds_without_min_speed": float(np.mean([r.ds / r.min_speed_factor for r in results])),
         # the scored checkpoints: the mean percentage, and how many fell below 100 %
         "min_speed_pct": float(np.mean(checkpoints)) if checkpoints else 100.0,
         "min_speed_infractions": int(sum(p < 100.0 for p in checkpoints)),

@@ -131,3 +131,6 @@ def test_min_speed_checkpoints_multiply_into_is_ds_and_nds() -> None:
     assert summary["min_speed_infractions"] == 3 and np.isclose(
         summary["min_speed_pct"], (60 + 120 + 80 + 60) / 4
     )
+    # DS without the min-speed factor (Bench2Drive's): 100 for the first route, 90 x 1 for the second
+    assert np.isclose(summary["ds_without_min_speed"], (100.0 + short.rc) / 2)
+    assert np.isclose(summary["ds"], (100 * 0.88 * 0.94 + short.rc * 0.88) / 2)
