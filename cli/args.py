@@ -17,13 +17,22 @@ def int_list(flag: str, text: str) -> tuple[int, ...]:
         raise SystemExit(f"{flag}: expected integers separated by commas, got {text!r}") from None
 
 
-def add_backend(p: argparse.ArgumentParser) -> None:
+def add_backend(p: argparse.ArgumentParser, what: str = "where routes run") -> None:
     p.add_argument(
         "--backend",
         default=None,
         choices=BACKENDS,
-        help="where routes run: local worker processes, or Ray tasks on the cluster RAY_ADDRESS "
+        help=f"{what}: local worker processes, or Ray tasks on the cluster RAY_ADDRESS "
         "names or a local Ray instance (default: ray if RAY_ADDRESS is set, else local)",
+    )
+
+
+def add_device(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--device",
+        default="cpu",
+        choices=("auto", "cpu", "cuda"),
+        help="where torch trains: auto takes the GPU when torch sees one (default cpu)",
     )
 
 

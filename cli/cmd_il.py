@@ -6,10 +6,18 @@ import argparse
 import json
 from pathlib import Path
 
-from plantrl.cli.args import add_backend, add_model_flags, add_model_preset, int_list, model_overrides
-from plantrl.il_pretrain.bc import BCConfig, train_bc
+from plantrl.cli.args import (
+    add_backend,
+    add_device,
+    add_model_flags,
+    add_model_preset,
+    int_list,
+    model_overrides,
+)
+from plantrl.il_pretrain.bc import BCConfig, resolve_device, train_bc
 from plantrl.il_pretrain.collect import collect, dataset_info
 from plantrl.il_pretrain.dagger import DAggerConfig, train_dagger
+from plantrl.il_pretrain.distributed import Ranks
 from plantrl.policies import checkpoint
 
 
@@ -52,6 +60,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--lr", type=float, default=None, help="AdamW's learning rate (default: BCConfig's)")
     add_model_flags(p)
+    add_device(p)
     p.set_defaults(fn=cmd_train_bc)
 
     p = sub.add_parser(
@@ -115,10 +124,18 @@ def cmd_train_bc(args: argparse.Namespace) -> int:
     )
     init = checkpoint.resolve(Path(args.init)) if args.init else None
     result = train_bc(
-        [Path(d) for d in args.data], Path(args.out), cfg, model_overrides=model_overrides(args), init=init
+        [Path(d) for d in args.data],
+        Path(args.out),
+        cfg,
+        model_overrides=model_overrides(args),
+        init=init,
+        device=args.device,
     )
-    print(json.dumps({k: round(v, 4) if isinstance(v, float) else v for k, v in result.items()}))
-    print(f"wrote {args.out}/model.pt, {args.out}/config.json, {args.out}/tb/")
+    ranks = Ranks.from_env(resolve_device(args.device))
+    if ranks.main:  # under torchrun, rank 0 reports
+        print(json.dumps({k: round(v, 4) if isinstance(v, float) else v for k, v in result.items()}))
+        print(f"wrote {args.out}/model.pt, {args.out}/config.json, {args.out}/tb/")
+    ranks.end()
     return 0
 
 

@@ -7,7 +7,7 @@ import argparse
 import json
 from pathlib import Path
 
-from plantrl.cli.args import int_list
+from plantrl.cli.args import add_backend, add_device, int_list
 from plantrl.rl_finetune.finetune import finetune
 from plantrl.rl_finetune.finetune_config import FinetuneConfig
 from plantrl.rl_finetune.soup import RunsFailed
@@ -33,8 +33,11 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="override a FinetuneConfig field, e.g. n_envs=4, sampler=plan, reward.post_crash=-0.2",
+        help="override a FinetuneConfig field, e.g. n_envs=4, sampler=plan, reward.post_crash=-0.2, "
+        "vec_env=ray (the envs in Ray actors)",
     )
+    add_backend(p, "where several seeds' runs and the soup's evaluations run")
+    add_device(p)
     p.set_defaults(fn=cmd_finetune)
 
 
@@ -59,7 +62,7 @@ def _long_spelling(item: str) -> str:
 def cmd_finetune(args: argparse.Namespace) -> int:
     cfg = finetune_config(args.set, args.decisions, args.seeds)
     try:
-        result = finetune(Path(args.init), Path(args.out), cfg)
+        result = finetune(Path(args.init), Path(args.out), cfg, backend=args.backend, device=args.device)
     except RunsFailed as err:  # the runs printed their own errors
         raise SystemExit(f"plantrl finetune: error: {err}") from None
     print(json.dumps({k: v for k, v in result.items() if k not in ("param_drift", "members")}))

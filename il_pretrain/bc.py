@@ -27,6 +27,7 @@ learning rate, samples/s, validation), ``state.pt`` (resume: model, optimizer, s
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import io
 import json
@@ -44,6 +45,7 @@ from tqdm import tqdm
 from plantrl import atomic
 from plantrl.envs.observation import MAP_RESOLUTION
 from plantrl.il_pretrain.collect import load_shards
+from plantrl.il_pretrain.distributed import Ranks
 from plantrl.policies import checkpoint
 from plantrl.policies.plant import FORECAST_BINS, SPEED_BINS, PlanT, model_preset, trim_padding
 
@@ -102,11 +104,18 @@ def augment(
 ) -> dict[str, torch.Tensor]:
     """Recovery augmentation: move the ego frame by a lateral shift and a rotation, for a
     random part of the batch; every input and label is re-expressed in the new frame."""
-    b = batch["objects"].shape[0]
+    dy, phi = augment_draws(batch["objects"].shape[0], prob, shift_m, yaw_deg, gen)
+    return move_frame(batch, dy, phi)
+
+
+def augment_draws(
+    b: int, prob: float, shift_m: float, yaw_deg: float, gen: torch.Generator
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """``augment``'s random shift (m) and turn (rad) for ``b`` samples, 0 for those it leaves."""
     on = torch.rand(b, generator=gen) < prob
     dy = (torch.rand(b, generator=gen) * 2 - 1) * shift_m * on
     phi = (torch.rand(b, generator=gen) * 2 - 1) * math.radians(yaw_deg) * on
-    return move_frame(batch, dy, phi)
+    return dy, phi
 
 
 def move_frame(
@@ -165,12 +174,12 @@ def _wrap(a: torch.Tensor) -> torch.Tensor:
 # ---------------------------------------------------------------------------- losses
 def two_hot(speed: torch.Tensor) -> torch.Tensor:
     """Two-hot target over SPEED_BINS for each speed (B,) -> (B, bins)."""
-    bins = torch.tensor(SPEED_BINS, dtype=speed.dtype)
+    bins = torch.tensor(SPEED_BINS, dtype=speed.dtype, device=speed.device)
     v = speed.clamp(bins[0], bins[-1])
     hi = torch.searchsorted(bins, v.contiguous()).clamp(1, len(SPEED_BINS) - 1)
     lo = hi - 1
     w = (v - bins[lo]) / (bins[hi] - bins[lo])
-    target = torch.zeros(speed.shape[0], len(SPEED_BINS), dtype=speed.dtype)
+    target = torch.zeros(speed.shape[0], len(SPEED_BINS), dtype=speed.dtype, device=speed.device)
     target.scatter_(1, lo.unsqueeze(1), (1 - w).unsqueeze(1))
     target.scatter_add_(1, hi.unsqueeze(1), w.unsqueeze(1))
     return target
@@ -181,24 +190,35 @@ def bin_index(x: torch.Tensor, n: int, lo: float, hi: float) -> torch.Tensor:
 
 
 def bc_losses(
-    model: PlanT, out: dict[str, torch.Tensor], batch: dict[str, torch.Tensor], cfg: BCConfig
+    model: PlanT,
+    out: dict[str, torch.Tensor],
+    batch: dict[str, torch.Tensor],
+    cfg: BCConfig,
+    ranks: Ranks | None = None,
+    share: float = 1.0,
 ) -> dict[str, torch.Tensor]:
+    """The loss terms of a batch. Data-parallel (``ranks``), each rank holds a ``share`` =
+    world x its samples / all samples of the global batch, and the masked forecast is
+    normalised by the mask summed over all ranks: DDP's mean of the ranks' gradients is then
+    the gradient of the global batch's loss, as one process would compute it."""
+    ranks = ranks or Ranks()
     terms: dict[str, torch.Tensor] = {}
     if model.cfg.has_waypoints:
-        terms["waypoints_l1"] = (out["waypoints"] - batch["waypoints"]).abs().mean()
+        terms["waypoints_l1"] = (out["waypoints"] - batch["waypoints"]).abs().mean() * share
     if model.cfg.has_path:
-        terms["path_l1"] = (out["path"] - batch["path"]).abs().mean()
+        terms["path_l1"] = (out["path"] - batch["path"]).abs().mean() * share
     if "speed_logits" in out:
         target = two_hot(batch["target_speed"])
-        terms["speed_ce"] = -(target * torch.log_softmax(out["speed_logits"], -1)).sum(-1).mean()
+        terms["speed_ce"] = -(target * torch.log_softmax(out["speed_logits"], -1)).sum(-1).mean() * share
     if model.cfg.forecast:
         mask = batch["forecast_mask"] * model.object_visible(batch)  # no forecast of unseen objects
-        ce = torch.zeros((), dtype=mask.dtype)
+        denominator = (ranks.sum(mask.sum()) / ranks.world).clamp_min(1.0 / ranks.world)
+        ce = torch.zeros((), dtype=mask.dtype, device=mask.device)
         for k, (name, (n, lo, hi)) in enumerate(FORECAST_BINS.items()):
             target = bin_index(batch["forecast"][..., k], n, lo, hi)
             logits = out[f"forecast_{name}"]
             per = nn.functional.cross_entropy(logits.reshape(-1, n), target.reshape(-1), reduction="none")
-            ce = ce + (per * mask.reshape(-1)).sum() / mask.sum().clamp_min(1.0)
+            ce = ce + (per * mask.reshape(-1)).sum() / denominator
         terms["forecast_ce"] = ce
     weights = {
         "waypoints_l1": cfg.w_waypoints,
@@ -228,6 +248,17 @@ def split_by_route(route_key: np.ndarray, fraction: float, seed: int) -> tuple[n
     return np.flatnonzero(~val), np.flatnonzero(val)
 
 
+def resolve_device(name: str) -> torch.device:
+    """``auto``: the GPU when torch sees one, else the CPU; ``cpu``; ``cuda`` (checked)."""
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise ValueError("--device cuda: torch sees no GPU (this torch build is CPU-only, or none is there)")
+    if name not in ("cpu", "cuda"):
+        raise ValueError(f"--device must be auto, cpu or cuda, got {name!r}")
+    return torch.device(name)
+
+
 def train_bc(
     data_dir: Path | list[Path],
     run_dir: Path,
@@ -235,18 +266,26 @@ def train_bc(
     model_overrides: dict[str, Any] | None = None,
     log_every: int = 20,
     init: Path | None = None,
+    device: str = "cpu",
 ) -> dict[str, Any]:
     """Train (or resume) a BC run; returns the final validation metrics.
 
     ``data_dir`` may list several datasets (the expert's and DAgger rounds). ``init``, a
     PlanT checkpoint of the same model config, starts from its weights instead of a fresh
-    initialisation (a fresh optimizer; the epochs and lr schedule are this run's)."""
+    initialisation (a fresh optimizer; the epochs and lr schedule are this run's).
+
+    Under ``torchrun`` (``WORLD_SIZE`` set) the ranks train one model with DDP: every rank
+    draws the same permutation and augmentation and takes its part of each global batch of
+    ``cfg.batch_size``; rank 0 fixes the step count (its timing) for all, and alone validates
+    and writes the run folder."""
     from torch.utils.tensorboard import SummaryWriter
 
-    torch.set_num_threads(cfg.threads)
+    dev = resolve_device(device)
+    ranks = Ranks.from_env(dev)
+    torch.set_num_threads(max(1, cfg.threads // ranks.world))  # the ranks share the cores
     started = time.perf_counter()  # the budget counts loading and the timing probe too
     run_dir = Path(run_dir)
-    with atomic.hold(run_dir):  # creates it
+    with atomic.hold(run_dir) if ranks.main else contextlib.nullcontext(run_dir):
         data_dirs = [Path(d) for d in (data_dir if isinstance(data_dir, list) else [data_dir])]
         data_key = " ".join(map(str, data_dirs))
         model_cfg = model_preset(cfg.model_preset, **(model_overrides or {}))
@@ -266,19 +305,22 @@ def train_bc(
         train_idx, val_idx = split_by_route(route_keys(raw), cfg.val_fraction, cfg.seed)
         steps_per_epoch = max(1, math.ceil(train_idx.size / cfg.batch_size))
         torch.manual_seed(cfg.seed)
-        model = PlanT(model_cfg)
+        model = PlanT(model_cfg).to(dev)
         opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, betas=cfg.betas, weight_decay=cfg.weight_decay)
         gen = torch.Generator().manual_seed(cfg.seed)
         state_path, config_path = run_dir / "state.pt", run_dir / "config.json"
         start_step = 0
-        if state_path.exists() and config_path.exists():
+        resume = state_path.exists() and config_path.exists()
+        if ranks.distributed:  # every rank resumes, or none does
+            resume = bool(ranks.broadcast_int(int(resume)))
+        if resume:
             resolved = json.loads(config_path.read_text())
             if resolved["model"] != dataclasses.asdict(model_cfg) or resolved["data"] != data_key:
                 raise ValueError(
                     f"{run_dir}: a run with another model config or dataset is there; use a new --out"
                 )
             total = int(resolved.get("steps", int(resolved["epochs"]) * steps_per_epoch))
-            state = torch.load(state_path, map_location="cpu", weights_only=False)
+            state = torch.load(state_path, map_location=dev, weights_only=False)
             model.load_state_dict(state["model"])
             opt.load_state_dict(state["optimizer"])
             gen.set_state(state["generator"])
@@ -289,8 +331,13 @@ def train_bc(
                 total = cfg.steps
             elif cfg.epochs is not None:
                 total = cfg.epochs * steps_per_epoch
+            elif ranks.main:  # the others wait for its count: a budget must not make ranks disagree
+                total = _steps_for_budget(
+                    model, opt, data, train_idx, cfg, steps_per_epoch, gen, started, dev
+                )
             else:
-                total = _steps_for_budget(model, opt, data, train_idx, cfg, steps_per_epoch, gen, started)
+                total = 0
+            total = ranks.broadcast_int(total)
             resolved = {
                 "bc": dataclasses.asdict(cfg),
                 "model": dataclasses.asdict(model_cfg),
@@ -301,19 +348,31 @@ def train_bc(
                 "train_samples": int(train_idx.size),
                 "val_samples": int(val_idx.size),
             }
-            atomic.write_json(config_path, resolved)
+            if ranks.distributed:
+                resolved["ranks"] = ranks.world
+            if ranks.main:
+                atomic.write_json(config_path, resolved)
             torch.manual_seed(cfg.seed)  # the timing probe must not change the curve
-            model = PlanT(model_cfg)
+            model = PlanT(model_cfg).to(dev)
             if init_state is not None:
                 model.load_state_dict(init_state)
             opt = torch.optim.AdamW(
                 model.parameters(), lr=cfg.lr, betas=cfg.betas, weight_decay=cfg.weight_decay
             )
             gen = torch.Generator().manual_seed(cfg.seed)
+        # some heads get no gradient from some configs' losses (e.g. the speed head without
+        # the PATH representation): DDP must look for them
+        net: nn.Module = (
+            nn.parallel.DistributedDataParallel(model, find_unused_parameters=True)
+            if ranks.distributed
+            else model
+        )
         drop_at = total - max(1, total // 30)
-        writer = SummaryWriter(str(run_dir / "tb"), purge_step=start_step)
+        writer = SummaryWriter(str(run_dir / "tb"), purge_step=start_step) if ranks.main else None
         val: dict[str, float] = {}
-        with tqdm(total=total, initial=start_step, desc="train-bc", unit="step") as bar:
+        with tqdm(
+            total=total, initial=start_step, desc="train-bc", unit="step", disable=not ranks.main
+        ) as bar:
             t0, seen = time.perf_counter(), 0
             for step in range(start_step, total):
                 epoch, k = divmod(step, steps_per_epoch)
@@ -323,47 +382,66 @@ def train_bc(
                 for group in opt.param_groups:
                     group["lr"] = lr
                 idx = torch.from_numpy(train_idx)[perm[k * cfg.batch_size : (k + 1) * cfg.batch_size]]
-                terms = _train_step(model, opt, data, idx, cfg, gen)
+                terms = _train_step(net, model, opt, data, idx, cfg, gen, ranks, dev)
                 seen += idx.numel()
                 bar.update(1)
-                if step % log_every == 0:
+                if writer is not None and step % log_every == 0:
                     for name, value in terms.items():
                         writer.add_scalar(f"bc/{name}", value.item(), step)
                     writer.add_scalar("bc/lr", lr, step)
                     writer.add_scalar("bc/samples_per_s", seen / max(time.perf_counter() - t0, 1e-9), step)
                     bar.set_postfix(loss=f"{float(terms['loss']):.3f}")
                 # end of an epoch or of the run: validate, save
-                if k == steps_per_epoch - 1 or step == total - 1:
+                if ranks.main and (k == steps_per_epoch - 1 or step == total - 1):
                     val = evaluate_offline(model, data, val_idx, cfg)
-                    for name, mean in val.items():
-                        writer.add_scalar(f"bc/val_{name}", mean, step)
+                    if writer is not None:
+                        for name, mean in val.items():
+                            writer.add_scalar(f"bc/val_{name}", mean, step)
                     checkpoint.save(
                         run_dir / "model.pt", model, {"epoch": epoch + 1, "step": step + 1, "val": val}
                     )
                     _save_state(state_path, model, opt, gen, step + 1)
-        writer.close()
-        if not val:
+        if writer is not None:
+            writer.close()
+        if ranks.main and not val:
             val = evaluate_offline(model, data, val_idx, cfg)
         return {"epochs": round(total / steps_per_epoch, 3), "steps": total, **val}
 
 
 def _train_step(
-    model: PlanT, opt, data: dict[str, torch.Tensor], idx: torch.Tensor, cfg: BCConfig, gen: torch.Generator
+    net: nn.Module,
+    model: PlanT,
+    opt,
+    data: dict[str, torch.Tensor],
+    idx: torch.Tensor,
+    cfg: BCConfig,
+    gen: torch.Generator,
+    ranks: Ranks | None = None,
+    device: torch.device | None = None,
 ) -> dict[str, torch.Tensor]:
-    """One optimiser step on the (augmented) samples ``idx``."""
-    batch = trim_padding({key: v[idx] for key, v in data.items()})
-    batch = augment(batch, cfg.augment_prob, cfg.shift_m, cfg.yaw_deg, gen)
+    """One optimiser step on the (augmented) global batch ``idx``, of which this rank takes
+    its part; returns the global batch's loss terms."""
+    ranks = ranks or Ranks()
+    dy, phi = augment_draws(idx.numel(), cfg.augment_prob, cfg.shift_m, cfg.yaw_deg, gen)
+    part = ranks.shard(torch.arange(idx.numel()))
+    batch = trim_padding({key: v[idx[part]] for key, v in data.items()})
+    batch = move_frame(batch, dy[part], phi[part])
+    if device is not None and device.type != "cpu":
+        batch = {key: v.to(device) for key, v in batch.items()}
     model.train()
-    terms = bc_losses(model, model(batch), batch, cfg)
+    share = ranks.world * part.numel() / idx.numel()
+    terms = bc_losses(model, net(batch), batch, cfg, ranks, share)
     opt.zero_grad()
     terms["loss"].backward()
     nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
     opt.step()
-    return {name: value.detach() for name, value in terms.items()}
+    names = list(terms)
+    values = ranks.sum(torch.stack([terms[n].detach() for n in names])) / ranks.world
+    return {name: values[i] for i, name in enumerate(names)}
 
 
 def _steps_for_budget(
-    model, opt, data, train_idx, cfg: BCConfig, steps_per_epoch: int, gen, started: float
+    model, opt, data, train_idx, cfg: BCConfig, steps_per_epoch: int, gen, started: float, device=None
 ) -> int:
     """Time a few steps and fit the steps in what is left of ``budget_min`` since ``started``."""
     probe = min(20, steps_per_epoch)
@@ -375,7 +453,7 @@ def _steps_for_budget(
     start = time.perf_counter()
     for k in range(probe):
         idx = torch.from_numpy(train_idx)[order[k * cfg.batch_size : (k + 1) * cfg.batch_size]]
-        _train_step(model, opt, data, idx, cfg, gen)
+        _train_step(model, model, opt, data, idx, cfg, gen, device=device)
     now = time.perf_counter()
     return fit_steps(cfg.budget_min * 60 - (now - started), (now - start) / probe, steps_per_epoch)
 
@@ -412,11 +490,14 @@ def evaluate_offline(
 ) -> dict[str, float]:
     """Mean validation losses (no augmentation)."""
     model.eval()
+    device = next(model.parameters()).device
     sums: dict[str, float] = {}
     n = 0
     for k in range(0, idx.size, batch_size):
         rows = torch.from_numpy(idx[k : k + batch_size])
-        batch = trim_padding({key: v[rows] for key, v in data.items()})
+        batch = {
+            key: v.to(device) for key, v in trim_padding({key: v[rows] for key, v in data.items()}).items()
+        }
         terms = bc_losses(model, model(batch), batch, cfg)
         for name, value in terms.items():
             sums[name] = sums.get(name, 0.0) + float(value) * rows.numel()

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import io
+import os
 from pathlib import Path
 from typing import Any
 
@@ -97,7 +98,8 @@ def average(paths: list[Path]) -> PlanT:
 
 
 def save_average(out: Path, paths: list[Path]) -> PlanT:
-    """Writes ``average(paths)`` to ``out``, its ``meta`` naming the checkpoints it came from."""
+    """Writes ``average(paths)`` to ``out``, its ``meta`` naming the checkpoints it came from
+    relative to ``out``'s folder (so the same runs give the same file wherever they lie)."""
     mean = average(paths)
-    save(out, mean, meta={"averaged_from": [str(p) for p in paths]})
+    save(out, mean, meta={"averaged_from": [os.path.relpath(p, Path(out).parent) for p in paths]})
     return mean

@@ -13,9 +13,18 @@ from plantrl.rl_finetune.ppo import finetune_run
 from plantrl.rl_finetune.soup import finetune_several
 
 
-def finetune(init: Path, out: Path, cfg: FinetuneConfig, progress_bar: bool = True) -> dict[str, Any]:
+def finetune(
+    init: Path,
+    out: Path,
+    cfg: FinetuneConfig,
+    progress_bar: bool = True,
+    backend: str | None = None,
+    device: str = "cpu",
+) -> dict[str, Any]:
     """Run (or resume) PPO fine-tuning; returns the run's summary. Several ``cfg.seeds``:
-    one run per seed, all at once, and a mean of their weights (``soup.py``)."""
+    one run per seed, all at once, and a mean of their weights (``soup.py``), the runs as
+    local processes or Ray tasks (``backend``). One seed runs here; its envs go to Ray with
+    ``cfg.vec_env = "ray"``. ``device``: where each learner sits (``auto``, ``cpu``, ``cuda``)."""
     if len(cfg.seeds) > 1:
-        return finetune_several(init, out, cfg, progress_bar)
-    return finetune_run(init, out, cfg, progress_bar)
+        return finetune_several(init, out, cfg, progress_bar, backend, device)
+    return finetune_run(init, out, cfg, progress_bar, device=device)

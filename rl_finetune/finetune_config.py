@@ -16,6 +16,7 @@ from plantrl.rl_finetune.rewards import RewardConfig
 from plantrl.settings import build
 
 SOUPS = ("greedy", "uniform")
+VEC_ENVS = ("subproc", "dummy", "ray")
 
 
 @dataclass(frozen=True)
@@ -29,7 +30,8 @@ class FinetuneConfig:
     # PPO env steps (0.25 s decisions), 180 iterations: a third of it left post-crash driving high
     total_decisions: int = 92_160
     n_envs: int = 4  # env processes; with n_steps, 512 decisions an iteration
-    vec_env: str = "subproc"  # "subproc" or "dummy" (one process: for tests and debugging)
+    # "subproc"; "dummy" (one process: for tests and debugging); "ray" (envs in Ray actors)
+    vec_env: str = "subproc"
     n_steps: int = 128  # per env and iteration
     batch_size: int = 256  # 2 minibatches an epoch
     n_epochs: int = 2  # SB3 uses 10; with these sizes the update already costs twice the rollout
@@ -84,8 +86,8 @@ class FinetuneConfig:
             raise ValueError(f"FinetuneConfig.seeds must be distinct integers, at least one, got {seeds!r}")
         if self.soup not in SOUPS:
             raise ValueError(f"FinetuneConfig.soup must be one of {SOUPS}, got {self.soup!r}")
-        if self.vec_env not in ("subproc", "dummy"):
-            raise ValueError(f"FinetuneConfig.vec_env must be 'subproc' or 'dummy', got {self.vec_env!r}")
+        if self.vec_env not in VEC_ENVS:
+            raise ValueError(f"FinetuneConfig.vec_env must be one of {VEC_ENVS}, got {self.vec_env!r}")
         for name in ("total_decisions", "n_envs", "n_steps", "batch_size", "n_epochs"):
             if getattr(self, name) < 1:
                 raise ValueError(f"FinetuneConfig.{name} must be >= 1, got {getattr(self, name)}")

@@ -52,6 +52,7 @@ from plantrl.policies import checkpoint
 from plantrl.policies.plant import ModelConfig, PlanT, collided_rows
 from plantrl.policies.sb3_policy import PlanTPolicy, parameter_drift
 from plantrl.rl_finetune.finetune_config import FinetuneConfig
+from plantrl.rl_finetune.ray_vec_env import RayVecEnv
 from plantrl.rl_finetune.rewards import TERMS
 from plantrl.rl_finetune.suite_env import make_env
 
@@ -282,6 +283,8 @@ def make_vec_env(cfg: FinetuneConfig) -> VecEnv:
         return lambda: Monitor(make_env(cfg.suite, cfg.split, cfg.seed * 1000 + i, cfg.reward, cfg.gamma))
 
     fns = [factory(i) for i in range(cfg.n_envs)]
+    if cfg.vec_env == "ray":  # the envs in Ray actors, on the cluster RAY_ADDRESS names
+        return RayVecEnv(fns)
     if cfg.vec_env == "subproc" and cfg.n_envs > 1:
         return SubprocVecEnv(fns, start_method="spawn")
     return DummyVecEnv(fns)
@@ -316,9 +319,15 @@ def start_run_folder(init: Path, out: Path, cfg: FinetuneConfig) -> Path:
 
 
 def finetune_run(
-    init: Path, out: Path, cfg: FinetuneConfig, progress_bar: bool = True, bar_position: int = 0
+    init: Path,
+    out: Path,
+    cfg: FinetuneConfig,
+    progress_bar: bool = True,
+    bar_position: int = 0,
+    device: str = "cpu",
 ) -> dict[str, Any]:
-    """Run (or resume) one PPO run (``cfg`` with one seed) into ``out``; returns its summary."""
+    """Run (or resume) one PPO run (``cfg`` with one seed) into ``out``; returns its summary.
+    ``device``: where the learner sits (SB3's ``auto``, ``cpu`` or ``cuda``)."""
     torch.set_num_threads(cfg.torch_threads)
     out = Path(out)
     with atomic.hold(out):
@@ -332,7 +341,7 @@ def finetune_run(
         venv = make_vec_env(cfg)
         try:
             if zip_path.exists():
-                model = RegularisedPPO.load(zip_path, env=venv, device="cpu")
+                model = RegularisedPPO.load(zip_path, env=venv, device=device)
             else:
                 model = RegularisedPPO(
                     PlanTPolicy,
@@ -358,7 +367,7 @@ def finetune_run(
                     hold_crash_lr=cfg.hold_crash_lr,
                     crash_baseline=cfg.crash_baseline,
                     seed=cfg.seed,
-                    device="cpu",
+                    device=device,
                     verbose=0,
                 )
                 model.policy_kwargs["bc_state"] = None  # the weights live in the policy; not twice in ppo.zip

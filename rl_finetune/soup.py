@@ -7,7 +7,8 @@ seed; ``finetune_several(init, out, cfg)``
 
 - trains one whole run per seed into ``out/seed_<n>/`` (``ppo.finetune_run``: resumable,
   with its own ``ppo.zip``, TensorBoard, eval history and exports), all at once, each in a
-  process of its own (the spawn start method: its envs are processes again);
+  process of its own (the spawn start method: its envs are processes again) or, with the
+  ``ray`` backend, in a Ray task of its own;
 - then writes to ``out``: ``config.json`` (the config with all seeds); ``model.pt``, the
   mean of the weights of some or all of the runs' final ``model.pt`` (what ``evaluate
   --driver ppo:OUT`` reads), chosen by ``FinetuneConfig.soup``: "greedy" (the default),
@@ -36,6 +37,7 @@ from typing import Any
 
 from plantrl import atomic
 from plantrl.eval.closed_loop import evaluate
+from plantrl.parallel import connect_ray, resolve_backend
 from plantrl.policies import checkpoint
 from plantrl.policies.sb3_policy import weight_drift
 from plantrl.rl_finetune.finetune_config import FinetuneConfig
@@ -62,55 +64,41 @@ def die_with_parent(parent: int) -> None:
 
 
 def _train_member(
-    init: str, out: str, cfg: FinetuneConfig, position: int, progress_bar: bool, parent: int
+    init: str, out: str, cfg: FinetuneConfig, position: int, progress_bar: bool, parent: int, device: str
 ) -> None:
     die_with_parent(parent)
-    finetune_run(Path(init), Path(out), cfg, progress_bar=progress_bar, bar_position=position)
+    finetune_run(Path(init), Path(out), cfg, progress_bar=progress_bar, bar_position=position, device=device)
 
 
-def finetune_several(init: Path, out: Path, cfg: FinetuneConfig, progress_bar: bool = True) -> dict[str, Any]:
+def finetune_several(
+    init: Path,
+    out: Path,
+    cfg: FinetuneConfig,
+    progress_bar: bool = True,
+    backend: str | None = None,
+    device: str = "cpu",
+) -> dict[str, Any]:
     """Train (or resume) one run per seed of ``cfg.seeds`` at once; write a weight mean of
     them (``cfg.soup``). Returns the summary: the runs' budget, wall time, throughput of all
-    runs together, the soup, the mean's drift from BC and each run's own summary."""
+    runs together, the soup, the mean's drift from BC and each run's own summary.
+
+    ``backend`` (``plantrl/parallel.py``): ``local`` trains the runs as processes of this
+    machine; ``ray`` as one Ray task each, on whichever node has room for its envs and its
+    learner, and scores the greedy soup's candidates with Ray tasks too. Every node must see
+    ``out``."""
     out = Path(out)
+    backend = resolve_backend(backend, os.cpu_count() or 1)
     with atomic.hold(out):
         ckpt = start_run_folder(init, out, cfg)
-        context = multiprocessing.get_context("spawn")  # no forked torch threads or open pipes
         start = time.perf_counter()
-        runs = []
-        for position, seed in enumerate(cfg.seeds):
-            process = context.Process(
-                target=_train_member,
-                args=(
-                    str(ckpt),
-                    str(member_folder(out, seed)),
-                    cfg.member(seed),
-                    position,
-                    progress_bar,
-                    os.getpid(),
-                ),
-                name=f"finetune-seed-{seed}",
-            )
-            process.start()
-            runs.append((seed, process))
-        try:
-            for _, process in runs:
-                process.join()
-        finally:  # interrupted: stop the others too; each resumes from its last finished iteration
-            for _, process in runs:
-                if process.is_alive():
-                    process.terminate()
-                    process.join()
-        failed = [seed for seed, process in runs if process.exitcode != 0]
-        if failed:
-            raise RunsFailed(
-                f"{out}: the runs with seeds {failed} failed (their errors are above); "
-                "the same command again resumes every run where it stopped"
-            )
+        if backend == "ray":
+            _train_on_ray(ckpt, out, cfg, device)
+        else:
+            _train_locally(ckpt, out, cfg, progress_bar, device)
         members = {s: json.loads((member_folder(out, s) / "finetune.json").read_text()) for s in cfg.seeds}
         soup_start = time.perf_counter()
         if cfg.soup == "greedy":
-            soup = greedy_soup(out, cfg)
+            soup = greedy_soup(out, cfg, backend)
             kept = soup["kept"]
         else:
             soup, kept = {"soup": "uniform"}, list(cfg.seeds)
@@ -139,7 +127,69 @@ def finetune_several(init: Path, out: Path, cfg: FinetuneConfig, progress_bar: b
         return summary
 
 
-def greedy_soup(out: Path, cfg: FinetuneConfig) -> dict[str, Any]:
+def _train_locally(ckpt: Path, out: Path, cfg: FinetuneConfig, progress_bar: bool, device: str) -> None:
+    context = multiprocessing.get_context("spawn")  # no forked torch threads or open pipes
+    runs = []
+    for position, seed in enumerate(cfg.seeds):
+        process = context.Process(
+            target=_train_member,
+            args=(
+                str(ckpt),
+                str(member_folder(out, seed)),
+                cfg.member(seed),
+                position,
+                progress_bar,
+                os.getpid(),
+                device,
+            ),
+            name=f"finetune-seed-{seed}",
+        )
+        process.start()
+        runs.append((seed, process))
+    try:
+        for _, process in runs:
+            process.join()
+    finally:  # interrupted: stop the others too; each resumes from its last finished iteration
+        for _, process in runs:
+            if process.is_alive():
+                process.terminate()
+                process.join()
+    _raise_for([seed for seed, process in runs if process.exitcode != 0], out)
+
+
+def _train_member_task(init: str, out: str, cfg: FinetuneConfig, device: str) -> None:
+    finetune_run(Path(init), Path(out), cfg, progress_bar=False, device=device)
+
+
+def _train_on_ray(ckpt: Path, out: Path, cfg: FinetuneConfig, device: str) -> None:
+    ray = connect_ray(os.cpu_count() or 1)
+    # a run's CPUs: its env processes and its learner, as far as the cluster has them; a
+    # task whose worker dies runs again and resumes from the run folder
+    cpus = min(cfg.n_envs + 1, ray.cluster_resources().get("CPU", 1))
+    task = ray.remote(num_cpus=cpus, max_retries=3)(_train_member_task)
+    refs = {
+        seed: task.remote(str(ckpt), str(member_folder(out, seed)), cfg.member(seed), device)
+        for seed in cfg.seeds
+    }
+    failed = []
+    for seed, ref in refs.items():
+        try:
+            ray.get(ref)
+        except ray.exceptions.RayError as err:
+            print(f"finetune seed {seed}: {err}", file=sys.stderr)
+            failed.append(seed)
+    _raise_for(failed, out)
+
+
+def _raise_for(failed: list[int], out: Path) -> None:
+    if failed:
+        raise RunsFailed(
+            f"{out}: the runs with seeds {failed} failed (their errors are above); "
+            "the same command again resumes every run where it stopped"
+        )
+
+
+def greedy_soup(out: Path, cfg: FinetuneConfig, backend: str | None = None) -> dict[str, Any]:
     """The greedy soup of Wortsman et al. (2022) over the finished runs in ``out``: each run
     scored closed-loop on all routes of ``cfg.eval_split``, then, best first, a run joins the
     weight mean if the mean with it scores at least the DS of the mean without it. Returns
@@ -153,7 +203,12 @@ def greedy_soup(out: Path, cfg: FinetuneConfig) -> dict[str, Any]:
         # (a run resumed with more decisions has another)
         digest = hashlib.sha256(model.read_bytes()).hexdigest()[:12]
         result = evaluate(
-            f"ppo:{model}", cfg.suite, cfg.eval_split, folder / f"{name}_{digest}", cfg.eval_workers
+            f"ppo:{model}",
+            cfg.suite,
+            cfg.eval_split,
+            folder / f"{name}_{digest}",
+            cfg.eval_workers,
+            backend=backend,
         )
         return float(result["ds"])
 

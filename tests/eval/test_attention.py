@@ -25,6 +25,7 @@ def test_masking_the_most_attended_object_changes_the_plan_more(tmp_path: Path) 
     for _ in range(300):
         _train_step(
             model,
+            model,
             opt,
             data,
             torch.randint(0, data["objects"].shape[0], (128,), generator=gen),

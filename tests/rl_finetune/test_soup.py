@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 from pathlib import Path
 
@@ -68,13 +69,39 @@ def test_two_seeds_train_two_runs_and_export_the_mean_of_their_weights(
     monkeypatch.setattr(
         soup,
         "evaluate",
-        lambda d, su, sp, o, w=2, li=None: {"ds": table[o.name.rsplit("_", 1)[0]]},
+        lambda d, su, sp, o, w=2, li=None, backend=None: {"ds": table[o.name.rsplit("_", 1)[0]]},
     )
     greedy = finetune(
         tiny_plant_run, out, FinetuneConfig(**{**TWO_RUNS, "soup": "greedy"}), progress_bar=False
     )
     assert greedy["soup"]["kept"] == [1]
     assert all(torch.equal(_weights(out / "model.pt")[k], b[k]) for k in b)
+
+
+@pytest.mark.slow
+def test_two_seeds_and_their_greedy_soup_on_ray_give_the_local_models(
+    tiny_plant_run: Path, tmp_path: Path, ray_address: str
+) -> None:
+    # a two-route validation split keeps the soup's three evaluations short
+    suite = tmp_path / "suite.yaml"
+    suite.write_text("scenarios: [construction_obstacle, parking_cut_in]\nseeds: {train: 4, val: 1}\n")
+    cfg = FinetuneConfig(**{**TWO_RUNS, "soup": "greedy", "suite": str(suite), "eval_workers": 2})
+    digests, soups = {}, {}
+    for backend in ("local", "ray"):
+        out = tmp_path / backend
+        summary = finetune(tiny_plant_run, out, cfg, progress_bar=False, backend=backend)
+        soups[backend] = summary["soup"]
+        digests[backend] = [
+            hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in (
+                member_folder(out, 0) / "model.pt",
+                member_folder(out, 1) / "model.pt",
+                out / "model.pt",
+            )
+        ]
+        assert len(list((out / "soup").glob("*/routes.jsonl"))) == 3  # two runs and one mean scored
+    assert digests["ray"] == digests["local"]
+    assert soups["ray"] == soups["local"]
 
 
 @pytest.mark.slow
@@ -133,7 +160,9 @@ def test_the_greedy_soup_adds_runs_best_first_while_validation_ds_does_not_fall(
     table = {"seed_10": 80.0, "seed_11": 90.0, "seed_12": 85.0, "mean_11_12": 90.0, "mean_11_12_10": 89.0}
     scored: list[str] = []
 
-    def fake_evaluate(driver: str, suite: str, split: str, out_dir: Path, workers: int = 2, limit=None):
+    def fake_evaluate(
+        driver: str, suite: str, split: str, out_dir: Path, workers: int = 2, limit=None, backend=None
+    ):
         assert split == "val" and limit is None  # all routes of the eval split
         scored.append(Path(out_dir).name)
         return {"ds": table[Path(out_dir).name.rsplit("_", 1)[0]]}
