@@ -58,6 +58,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", required=True)
     p.add_argument("--seeds", type=int, default=None, help="the first N probe seeds (default all)")
     p.add_argument("--suite", default="short", help="whose probe seeds: a packaged suite or a suite file")
+    p.add_argument("--workers", type=int, default=2, help="worker processes, one (driver, seed) each")
+    add_backend(p, "where the (driver, seed) jobs run")
     p.set_defaults(fn=cmd_probe)
 
     p = sub.add_parser("report", help="markdown report from evaluation folders and probe results")
@@ -103,7 +105,15 @@ def cmd_probe(args: argparse.Namespace) -> int:
     if not args.driver:
         raise SystemExit("plantrl probe NAME: give at least one --driver")
     names = list(PROBES) if args.name == "all" else [args.name]
-    run_probes(names, args.driver, Path(args.out), seeds=args.seeds, suite=args.suite)
+    run_probes(
+        names,
+        args.driver,
+        Path(args.out),
+        seeds=args.seeds,
+        suite=args.suite,
+        workers=args.workers,
+        backend=args.backend,
+    )
     print(f"wrote {args.out}/<probe>/rows.csv, plot.png, probe.json, frames/")
     return 0
 

@@ -44,6 +44,7 @@ from plantrl.envs.perturb import (
 from plantrl.envs.plan import Plan
 from plantrl.envs.render import draw_world
 from plantrl.envs.suites import get_suite
+from plantrl.parallel import run_jobs
 from plantrl.policies.drivers import make_driver
 
 SNAPSHOT_AT = 40  # decision pictured in closed-loop probes (10 s in)
@@ -576,19 +577,30 @@ def run_probe(
     seeds: int | None = None,
     frames: int = 3,
     suite: str = "short",
+    workers: int = 1,
+    backend: str | None = None,
 ) -> dict:
+    """One probe for each driver over the probe seeds. Each (driver, seed) is a job of its
+    own, run in ``workers`` local processes or as Ray tasks (``backend``); rows come back in
+    seed order whatever ran them."""
     if name not in PROBES:
         raise ValueError(f"unknown probe {name!r}; known: {list(PROBES)}")
     probe = PROBES[name]
     out = Path(out) / name
     out.mkdir(parents=True, exist_ok=True)
     seed_list = probe_seeds(seeds, suite)
+    # frames are pictured from the first seed's rows only: its jobs render them
+    jobs = [
+        (name, spec, seed, frames if seed == seed_list[0] else 0)
+        for spec in driver_specs
+        for seed in seed_list
+    ]
+    done = {(spec, seed): rows for spec, seed, rows in run_jobs(_probe_job, jobs, workers, backend)}
     all_rows: list[dict[str, Any]] = []
     headlines: dict[str, float | None] = {}
     details: dict[str, dict[str, float | None]] = {}
     for spec in driver_specs:
-        driver = make_driver(spec)
-        rows = probe.run(driver, seed_list)
+        rows = [r for seed in seed_list for r in done[(spec, seed)]]
         for r in rows:
             r["driver"] = spec
         headlines[spec] = probe.summarise(rows)
@@ -611,6 +623,19 @@ def run_probe(
     }
     atomic.write_json(out / "probe.json", result)
     return result
+
+
+def _probe_job(job: tuple[str, str, int, int]) -> tuple[str, int, list[dict[str, Any]]]:
+    """One driver's rows on one seed, its ``frames`` pictures rendered (a frame holds its env,
+    which does not travel between processes)."""
+    name, spec, seed, frames = job
+    rows = PROBES[name].run(make_driver(spec), [seed])
+    for r in _frame_picks(rows, frames):
+        if r.get("_frame"):
+            r["_png"] = frame_png(r["_frame"], f"{_short(spec)} | {r['variant']}")
+    for r in rows:
+        r.pop("_frame", None)
+    return spec, seed, rows
 
 
 def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
@@ -685,14 +710,21 @@ def frame_png(f: Frame, title: str) -> bytes:
     return buf.getvalue()
 
 
-def _write_frames(folder: Path, spec: str, rows: list[dict[str, Any]], count: int) -> None:
-    """A few frames of the first seed: open-loop frames rendered now, closed-loop ones as
-    pictured during their episode."""
+def _frame_picks(rows: list[dict[str, Any]], count: int) -> list[dict[str, Any]]:
+    """``count`` rows evenly over the first seed's rows that can be pictured."""
     first = [r for r in rows if r["seed"] == rows[0]["seed"] and (r.get("_frame") or r.get("_png"))]
     if not first or count <= 0:
+        return []
+    return [first[int(i)] for i in np.unique(np.linspace(0, len(first) - 1, count).round())]
+
+
+def _write_frames(folder: Path, spec: str, rows: list[dict[str, Any]], count: int) -> None:
+    """PNGs of a few of the first seed's rows (``_frame_picks``), as the driver saw them and
+    pictured during their episode."""
+    picks = _frame_picks(rows, count)
+    if not picks:
         return
     folder.mkdir(parents=True, exist_ok=True)
-    picks = [first[int(i)] for i in np.unique(np.linspace(0, len(first) - 1, count).round())]
     for r in picks:
         label = f"{_short(spec)}_{r['variant']}_{r.get('distance_m', '')}"
         png = r["_png"] if r.get("_png") else frame_png(r["_frame"], f"{_short(spec)} | {r['variant']}")
@@ -701,10 +733,18 @@ def _write_frames(folder: Path, spec: str, rows: list[dict[str, Any]], count: in
 
 
 def run_probes(
-    names: list[str], driver_specs: list[str], out: Path, seeds: int | None = None, suite: str = "short"
+    names: list[str],
+    driver_specs: list[str],
+    out: Path,
+    seeds: int | None = None,
+    suite: str = "short",
+    workers: int = 1,
+    backend: str | None = None,
 ) -> dict:
     results = {}
     for name in names:
-        results[name] = run_probe(name, driver_specs, out, seeds, suite=suite)
+        results[name] = run_probe(
+            name, driver_specs, out, seeds, suite=suite, workers=workers, backend=backend
+        )
         print(f"probe {name}: " + json.dumps(results[name]["headline"]))
     return results

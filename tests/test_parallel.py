@@ -13,6 +13,7 @@ import pytest
 
 from plantrl.cli import main
 from plantrl.eval.closed_loop import evaluate
+from plantrl.eval.probes import run_probe
 from plantrl.il_pretrain.collect import collect
 from plantrl.parallel import run_jobs
 
@@ -47,6 +48,19 @@ def test_a_killed_ray_worker_costs_only_its_chunk(tmp_path: Path, ray_address: s
     got = list(run_jobs(_square_but_die_once, jobs, workers=2, backend="ray"))
     assert os.path.exists(marker), "the worker must have died once"
     assert sorted(got) == [x * x for x in range(20)]  # every job once: the chunk ran again
+
+
+def test_probes_on_ray_give_the_sequential_rows(tmp_path: Path, ray_address: str) -> None:
+    # one open-loop and one closed-loop probe, two drivers, two seeds: four jobs each
+    drivers = ["expert", "lane-follower"]
+    for name in ("obstacle_position", "post_crash"):
+        one = run_probe(name, drivers, tmp_path / "one", seeds=2, workers=1)
+        on_ray = run_probe(name, drivers, tmp_path / "ray", seeds=2, workers=2, backend="ray")
+        assert one == on_ray
+        rows = (tmp_path / "one" / name / "rows.csv").read_text()
+        assert rows == (tmp_path / "ray" / name / "rows.csv").read_text() and rows.count("\n") > 2
+        frames = sorted(p.name for p in (tmp_path / "ray" / name / "frames").iterdir())
+        assert frames and frames == sorted(p.name for p in (tmp_path / "one" / name / "frames").iterdir())
 
 
 @pytest.mark.slow
