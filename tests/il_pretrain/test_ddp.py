@@ -15,6 +15,7 @@ import pytest
 import torch
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
+from plantrl.il_pretrain.bc import resolve_device
 from plantrl.il_pretrain.collect import collect
 from plantrl.il_pretrain.distributed import Ranks
 
@@ -70,3 +71,13 @@ def test_two_ranks_follow_the_single_process_loss_curve(tmp_path: Path) -> None:
         assert [s for s, _ in a[tag]] == [s for s, _ in b[tag]], tag
         assert np.allclose([v for _, v in a[tag]], [v for _, v in b[tag]], rtol=1e-4, atol=1e-5), tag
     assert len(a["bc/loss"]) == 3 and a["bc/loss"][-1][1] < a["bc/loss"][0][1]  # steps 0, 20, 40: it learned
+
+
+def test_the_device_flag_resolves_or_names_the_problem() -> None:
+    expected = "cuda" if torch.cuda.is_available() else "cpu"
+    assert resolve_device("auto").type == expected and resolve_device("cpu").type == "cpu"
+    if not torch.cuda.is_available():
+        with pytest.raises(ValueError, match="--device cuda: torch sees no GPU"):
+            resolve_device("cuda")
+    with pytest.raises(ValueError, match="auto, cpu or cuda"):
+        resolve_device("tpu")
