@@ -14,11 +14,12 @@ from plantrl.cli.args import (
     int_list,
     model_overrides,
 )
-from plantrl.il_pretrain.bc import BCConfig, resolve_device, train_bc
+from plantrl.il_pretrain.bc import BCConfig, train_bc
 from plantrl.il_pretrain.collect import collect, dataset_info
 from plantrl.il_pretrain.dagger import DAggerConfig, train_dagger
 from plantrl.il_pretrain.distributed import Ranks
 from plantrl.policies import checkpoint
+from plantrl.policies.plant import resolve_device
 
 
 def add_commands(sub: argparse._SubParsersAction) -> None:

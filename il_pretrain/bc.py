@@ -47,7 +47,14 @@ from plantrl.envs.observation import MAP_RESOLUTION
 from plantrl.il_pretrain.collect import load_shards
 from plantrl.il_pretrain.distributed import Ranks
 from plantrl.policies import checkpoint
-from plantrl.policies.plant import FORECAST_BINS, SPEED_BINS, PlanT, model_preset, trim_padding
+from plantrl.policies.plant import (
+    FORECAST_BINS,
+    SPEED_BINS,
+    PlanT,
+    model_preset,
+    resolve_device,
+    trim_padding,
+)
 
 INPUTS = ("objects", "object_class", "route", "speed_limit")
 MAP = "map"  # an optional input: datasets collected with --map-raster
@@ -248,17 +255,6 @@ def split_by_route(route_key: np.ndarray, fraction: float, seed: int) -> tuple[n
     return np.flatnonzero(~val), np.flatnonzero(val)
 
 
-def resolve_device(name: str) -> torch.device:
-    """``auto``: the GPU when torch sees one, else the CPU; ``cpu``; ``cuda`` (checked)."""
-    if name == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    if name == "cuda" and not torch.cuda.is_available():
-        raise ValueError("--device cuda: torch sees no GPU (this torch build is CPU-only, or none is there)")
-    if name not in ("cpu", "cuda"):
-        raise ValueError(f"--device must be auto, cpu or cuda, got {name!r}")
-    return torch.device(name)
-
-
 def train_bc(
     data_dir: Path | list[Path],
     run_dir: Path,
@@ -332,9 +328,7 @@ def train_bc(
             elif cfg.epochs is not None:
                 total = cfg.epochs * steps_per_epoch
             elif ranks.main:  # the others wait for its count: a budget must not make ranks disagree
-                total = _steps_for_budget(
-                    model, opt, data, train_idx, cfg, steps_per_epoch, gen, started, dev
-                )
+                total = _steps_for_budget(model, opt, data, train_idx, cfg, steps_per_epoch, gen, started)
             else:
                 total = 0
             total = ranks.broadcast_int(total)
@@ -382,7 +376,7 @@ def train_bc(
                 for group in opt.param_groups:
                     group["lr"] = lr
                 idx = torch.from_numpy(train_idx)[perm[k * cfg.batch_size : (k + 1) * cfg.batch_size]]
-                terms = _train_step(net, model, opt, data, idx, cfg, gen, ranks, dev)
+                terms = _train_step(net, model, opt, data, idx, cfg, gen, ranks)
                 seen += idx.numel()
                 bar.update(1)
                 if writer is not None and step % log_every == 0:
@@ -417,7 +411,6 @@ def _train_step(
     cfg: BCConfig,
     gen: torch.Generator,
     ranks: Ranks | None = None,
-    device: torch.device | None = None,
 ) -> dict[str, torch.Tensor]:
     """One optimiser step on the (augmented) global batch ``idx``, of which this rank takes
     its part; returns the global batch's loss terms."""
@@ -425,9 +418,7 @@ def _train_step(
     dy, phi = augment_draws(idx.numel(), cfg.augment_prob, cfg.shift_m, cfg.yaw_deg, gen)
     part = ranks.shard(torch.arange(idx.numel()))
     batch = trim_padding({key: v[idx[part]] for key, v in data.items()})
-    batch = move_frame(batch, dy[part], phi[part])
-    if device is not None and device.type != "cpu":
-        batch = {key: v.to(device) for key, v in batch.items()}
+    batch = _on_model(model, move_frame(batch, dy[part], phi[part]))
     model.train()
     share = ranks.world * part.numel() / idx.numel()
     terms = bc_losses(model, net(batch), batch, cfg, ranks, share)
@@ -441,7 +432,7 @@ def _train_step(
 
 
 def _steps_for_budget(
-    model, opt, data, train_idx, cfg: BCConfig, steps_per_epoch: int, gen, started: float, device=None
+    model, opt, data, train_idx, cfg: BCConfig, steps_per_epoch: int, gen, started: float
 ) -> int:
     """Time a few steps and fit the steps in what is left of ``budget_min`` since ``started``."""
     probe = min(20, steps_per_epoch)
@@ -453,7 +444,7 @@ def _steps_for_budget(
     start = time.perf_counter()
     for k in range(probe):
         idx = torch.from_numpy(train_idx)[order[k * cfg.batch_size : (k + 1) * cfg.batch_size]]
-        _train_step(model, model, opt, data, idx, cfg, gen, device=device)
+        _train_step(model, model, opt, data, idx, cfg, gen)
     now = time.perf_counter()
     return fit_steps(cfg.budget_min * 60 - (now - started), (now - start) / probe, steps_per_epoch)
 
@@ -467,6 +458,12 @@ def fit_steps(left_s: float, step_s: float, steps_per_epoch: int) -> int:
     0.454, and with no later stage to absorb it the 30-minute budget overran by 10 s)."""
     steps = max(1, int(left_s / (step_s * 1.15)))
     return steps if steps < steps_per_epoch else steps // steps_per_epoch * steps_per_epoch
+
+
+def _on_model(model: PlanT, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """The batch on the model's device (the data stay on the CPU; ``to`` is a no-op there)."""
+    device = next(model.parameters()).device
+    return {key: v.to(device) for key, v in batch.items()}
 
 
 def _save_state(path: Path, model: PlanT, opt, gen: torch.Generator, step: int) -> None:
@@ -490,14 +487,11 @@ def evaluate_offline(
 ) -> dict[str, float]:
     """Mean validation losses (no augmentation)."""
     model.eval()
-    device = next(model.parameters()).device
     sums: dict[str, float] = {}
     n = 0
     for k in range(0, idx.size, batch_size):
         rows = torch.from_numpy(idx[k : k + batch_size])
-        batch = {
-            key: v.to(device) for key, v in trim_padding({key: v[rows] for key, v in data.items()}).items()
-        }
+        batch = _on_model(model, trim_padding({key: v[rows] for key, v in data.items()}))
         terms = bc_losses(model, model(batch), batch, cfg)
         for name, value in terms.items():
             sums[name] = sums.get(name, 0.0) + float(value) * rows.numel()

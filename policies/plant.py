@@ -125,6 +125,17 @@ MODEL_PRESETS = {
 }
 
 
+def resolve_device(name: str) -> torch.device:
+    """``auto``: the GPU when torch sees one, else the CPU; ``cpu``; ``cuda`` (checked)."""
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise ValueError("--device cuda: torch sees no GPU (this torch build is CPU-only, or none is there)")
+    if name not in ("cpu", "cuda"):
+        raise ValueError(f"--device must be auto, cpu or cuda, got {name!r}")
+    return torch.device(name)
+
+
 def model_preset(name: str, **overrides: object) -> ModelConfig:
     if name not in MODEL_PRESETS:
         raise ValueError(f"unknown model preset {name!r}; known: {sorted(MODEL_PRESETS)}")

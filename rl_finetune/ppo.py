@@ -49,7 +49,7 @@ from tqdm import tqdm
 from plantrl import atomic
 from plantrl.eval.closed_loop import evaluate
 from plantrl.policies import checkpoint
-from plantrl.policies.plant import ModelConfig, PlanT, collided_rows
+from plantrl.policies.plant import ModelConfig, PlanT, collided_rows, resolve_device
 from plantrl.policies.sb3_policy import PlanTPolicy, parameter_drift
 from plantrl.rl_finetune.finetune_config import FinetuneConfig
 from plantrl.rl_finetune.ray_vec_env import RayVecEnv
@@ -327,8 +327,9 @@ def finetune_run(
     device: str = "cpu",
 ) -> dict[str, Any]:
     """Run (or resume) one PPO run (``cfg`` with one seed) into ``out``; returns its summary.
-    ``device``: where the learner sits (SB3's ``auto``, ``cpu`` or ``cuda``)."""
+    ``device``: where the learner sits (``auto``, ``cpu`` or ``cuda``, as ``train-bc`` takes it)."""
     torch.set_num_threads(cfg.torch_threads)
+    learner_device = resolve_device(device)
     out = Path(out)
     with atomic.hold(out):
         ckpt = start_run_folder(init, out, cfg)
@@ -341,7 +342,7 @@ def finetune_run(
         venv = make_vec_env(cfg)
         try:
             if zip_path.exists():
-                model = RegularisedPPO.load(zip_path, env=venv, device=device)
+                model = RegularisedPPO.load(zip_path, env=venv, device=learner_device)
             else:
                 model = RegularisedPPO(
                     PlanTPolicy,
@@ -367,7 +368,7 @@ def finetune_run(
                     hold_crash_lr=cfg.hold_crash_lr,
                     crash_baseline=cfg.crash_baseline,
                     seed=cfg.seed,
-                    device=device,
+                    device=learner_device,
                     verbose=0,
                 )
                 model.policy_kwargs["bc_state"] = None  # the weights live in the policy; not twice in ppo.zip

@@ -15,9 +15,9 @@ import pytest
 import torch
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-from plantrl.il_pretrain.bc import resolve_device
 from plantrl.il_pretrain.collect import collect
 from plantrl.il_pretrain.distributed import Ranks
+from plantrl.policies.plant import resolve_device
 
 TERMS = ("bc/loss", "bc/waypoints_l1", "bc/path_l1", "bc/forecast_ce")
 
