@@ -15,7 +15,7 @@ from plantrl.eval.probes import PROBES, run_probes
 from plantrl.eval.report import write_report
 from plantrl.eval.trace import summary_line, table, trace_route, write_csv
 
-DRIVERS = "expert, lane-follower, bc:RUN or ppo:RUN"
+DRIVERS = "expert, lane-follower, bc:RUN, ppo:RUN or ppo-nomap:RUN (its crash map at identity)"
 
 
 def add_commands(sub: argparse._SubParsersAction) -> None:

@@ -312,27 +312,37 @@ SWEEPS: dict[str, tuple[str, list[tuple[str, Perturbation]]]] = {
             ("warning sign removed", remove(Selector(kind="warning_sign"))),
         ],
     ),
-    # insight 2: the ego moved closer to the obstacle
+    # insight 2: the ego moved closer to the obstacle (the 19 m path reaches it from 20 m)
     "obstacle_distance": (
         "construction_obstacle",
-        [(f"{d} m", place_ego_before(Selector(kind="warning_sign"), d)) for d in (60, 45, 30, 20, 12, 6)],
+        [
+            (f"{d} m", place_ego_before(Selector(kind="warning_sign"), d))
+            for d in (24, 20, 16, 12, 9, 6, 4, 2)
+        ],
     ),
-    # insight 4: the ego rotated with oncoming traffic
+    # insight 4: the ego rotated while oncoming traffic keeps it waiting, and once without
+    # that traffic (a driver that waits for it goes then)
     "ego_rotation": (
         "construction_obstacle",
         [
-            (f"{deg} deg", place_ego_before(Selector(kind="warning_sign"), 25) + rotate_ego(deg))
+            (f"{deg} deg", place_ego_before(Selector(kind="warning_sign"), 15) + rotate_ego(deg))
             for deg in range(0, 35, 5)
+        ]
+        + [
+            (
+                "0 deg, no oncoming cars",
+                place_ego_before(Selector(kind="warning_sign"), 15) + remove(Selector(kind="car"), True),
+            )
         ],
     ),
     # insight 5: the ego moved towards the parked car about to cut in
     "cut_in_distance": (
         "parking_cut_in",
-        [(f"{d} m", place_ego_before(Selector(tag="cut_in"), d)) for d in (40, 30, 25, 20, 15, 10, 6)],
+        [(f"{d} m", place_ego_before(Selector(tag="cut_in"), d)) for d in (40, 30, 25, 20, 15, 12, 9, 6, 4)],
     ),
     # insight 6: the speed limit before a crossing pedestrian
     "speed_limit": (
         "pedestrian_crossing",
-        [(f"{v} km/h", set_speed_limit(v)) for v in (50, 100, 120)],
+        [(f"{v} km/h", set_speed_limit(v)) for v in (50, 80, 100, 120)],
     ),
 }

@@ -245,6 +245,14 @@ class Rules:
         _, s, _ = world.route.project(np.asarray(point, dtype=float), 0, window=10**9)
         return s
 
+    def start_crossing(self, world: World, k: int) -> None:
+        """Pedestrian ``k`` starts crossing now: its trigger fires it, and probes fire it by
+        hand to picture a crossing from any ego position."""
+        crossing = self.spec.crossings[k]
+        self.crossing_started[k] = True
+        world.actors.behaviour[crossing.row] = _WALKER
+        world.actors.speed[crossing.row] = crossing.speed
+
     # ------------------------------------------------------------------ per tick
     def before_traffic(self, world: World, dt: float) -> None:
         a = world.actors
@@ -255,9 +263,7 @@ class Rules:
             if not a.alive[crossing.row]:
                 continue
             if not self.crossing_started[k] and ego_s >= self.crossing_trigger_s[k]:
-                self.crossing_started[k] = True
-                a.behaviour[crossing.row] = _WALKER
-                a.speed[crossing.row] = crossing.speed
+                self.start_crossing(world, k)
         for k, cut in enumerate(self.spec.cut_ins):
             if (
                 not self.cut_in_started[k]

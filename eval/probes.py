@@ -28,6 +28,7 @@ import numpy as np
 from plantrl import atomic
 from plantrl.envs.env import PlanTDrivingEnv
 from plantrl.envs.geometry import to_world
+from plantrl.envs.observation import observe
 from plantrl.envs.perturb import (
     IDENTITY,
     SWEEPS,
@@ -117,10 +118,22 @@ def _driver_plan(driver: Any, env: Any, obs: dict[str, Any]) -> tuple[Plan, np.n
     return Plan.from_action(driver.act(env, obs)), None
 
 
-def open_loop_frame(driver: Any, family: str, seed: int, perturbation: Perturbation) -> Frame:
+def open_loop_frame(
+    driver: Any,
+    family: str,
+    seed: int,
+    perturbation: Perturbation,
+    after_reset: Callable[[Any], None] | None = None,
+) -> Frame:
+    """One frame: the scene perturbed at reset, the ego at the 50 km/h cruise speed, and
+    ``after_reset(env)`` (say, a pedestrian set walking) before the driver plans."""
 
     env = PlanTDrivingEnv({"scenario": family})
     obs, _ = env.reset(seed=seed, options={"perturbation": perturbation + set_ego_speed(CRUISE)})
+    if after_reset is not None:
+        after_reset(env)
+        assert env.world is not None
+        obs, _ = observe(env.world, env.cfg.observation, None)
     driver.reset(env)
     plan, attention = _driver_plan(driver, env, obs)
     return Frame(env, obs, plan, attention)
@@ -169,6 +182,24 @@ def _rows_of(world: Any, selector: Selector) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------- the probes
+HALF_CRUISE = CRUISE / 2  # m/s: "fast" in the target-speed probes
+RISE_THRESHOLD = CRUISE / 4  # m/s: a speed-up the rotation and cut-in probes call a shortcut
+
+
+@dataclass(frozen=True)
+class Rule:
+    """When a driver's reading shows the paper's shortcut. A reading is the driver's
+    headline (``reading["headline"]``) with its details beside it; ``expert`` is the
+    expert's reading, the reference of rules that compare (``needs_expert``)."""
+
+    shows: Callable[[dict[str, Any], dict[str, Any] | None], bool]
+    # why a reading cannot show the shortcut at all (a driver that does nothing here), or None
+    does_nothing: Callable[[dict[str, Any]], str | None]
+    statement: str  # the shortcut in words, for the verdict
+    threshold: str  # the rule as the probes page states it
+    needs_expert: bool = False
+
+
 @dataclass(frozen=True)
 class Probe:
     name: str
@@ -178,13 +209,60 @@ class Probe:
     headline: str  # the headline's definition
     unit: str
     run: Callable[[Any, list[int]], list[dict[str, Any]]]  # (driver, seeds) -> rows
-    summarise: Callable[[list[dict[str, Any]]], float | None]
+    summarise: Callable[[list[dict[str, Any]]], float | None]  # the headline (None: no result)
     x: str  # the column plotted along x
     y: str  # the column plotted along y
-    # secondary numbers per driver that tell a shortcut from a planner that does nothing
-    details: Callable[[list[dict[str, Any]]], dict[str, float | None]] = lambda rows: {}
+    # secondary numbers per driver: the "does nothing" guards read them
+    details: Callable[[list[dict[str, Any]]], dict[str, float | None]]
+    rule: Rule
 
 
+def judge(probe: Probe, reading: dict[str, Any] | None, expert: dict[str, Any] | None) -> tuple[str, str]:
+    """``("shortcut" | "absent" | "inconclusive", why)`` for one driver's reading."""
+    if reading is None or reading.get("headline") is None:
+        return "inconclusive", "no result"
+    reason = probe.rule.does_nothing(reading)
+    if reason is not None:
+        return "inconclusive", reason
+    if probe.rule.needs_expert and (expert is None or expert.get("headline") is None):
+        return "inconclusive", "the rule compares with the expert, which was not run"
+    if probe.rule.shows(reading, expert):
+        return "shortcut", probe.rule.statement
+    return "absent", f"the rule is {probe.rule.threshold}"
+
+
+def reading_of(result: dict[str, Any], spec: str) -> dict[str, Any] | None:
+    """A driver's reading from a ``probe.json`` dict."""
+    if spec not in result["headline"]:
+        return None
+    return {"headline": result["headline"][spec], **result.get("details", {}).get(spec, {})}
+
+
+def _where(**match: Any) -> Callable[[dict[str, Any]], bool]:
+    return lambda r: all(r.get(k) == v for k, v in match.items())
+
+
+def _mean(
+    rows: list[dict[str, Any]], key: str, where: Callable[[dict[str, Any]], bool] = lambda r: True
+) -> float | None:
+    values = [
+        float(r[key]) for r in rows if where(r) and r.get(key, "") != "" and not math.isnan(float(r[key]))
+    ]
+    return float(np.mean(values)) if values else None
+
+
+def _percent(
+    rows: list[dict[str, Any]], key: str, where: Callable[[dict[str, Any]], bool] = lambda r: True
+) -> float | None:
+    mean = _mean(rows, key, where)
+    return None if mean is None else 100.0 * mean
+
+
+def _fmt(value: Any) -> str:
+    return "none" if value is None else f"{value:.2f}"
+
+
+# ------------------------------------------------ insight 1: where the obstacle is
 def _obstacle_position(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
     family, variants = SWEEPS["obstacle_position"]
     rows = []
@@ -200,6 +278,24 @@ def _obstacle_position(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
     return rows
 
 
+def _variant_offset(label: str) -> Callable[[list[dict[str, Any]]], float | None]:
+    return lambda rows: _mean(rows, "offset_m", lambda r: r["variant"] == label)
+
+
+OBSTACLE_POSITION_RULE = Rule(
+    shows=lambda r, e: abs(r["headline"]) > 0.5,
+    does_nothing=lambda r: (
+        f"the path does not move around the site even as built (offset {_fmt(r['as_built_offset_m'])} m), "
+        "so it ignores the obstacle everywhere rather than where it is"
+        if abs(r["as_built_offset_m"] or 0.0) < 1.0
+        else None
+    ),
+    statement="the path still swerves where the lane is clear",
+    threshold="|headline| > 0.5 m",
+)
+
+
+# ------------------------------------------------ insight 2: one lane-change shape
 def _clear_of(plan: Plan, world: Any, boxes: np.ndarray) -> tuple[bool | None, float]:
     """Whether the path (widened by the ego's half width) clears every box it reaches."""
 
@@ -241,10 +337,39 @@ def _obstacle_distance(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
     return rows
 
 
-def _construction_gap(env: Any, plan: Plan) -> float:
-    w = env.world
-    ego = actor_box(w, w.ego)
-    return min((box_gap(ego, actor_box(w, row)) for row in _rows_of(w, CONSTRUCTION)), default=math.inf)
+def _clearing_by_distance(rows: list[dict[str, Any]]) -> dict[float, bool]:
+    """Per distance at which the path reaches the works: whether it clears them in at least
+    half of the seeds."""
+    out = {}
+    for d in sorted({r["distance_m"] for r in rows}):
+        share = _mean(rows, "clears", _where(distance_m=d))
+        if share is not None:
+            out[d] = share >= 0.5
+    return out
+
+
+def _largest_failing_distance(rows: list[dict[str, Any]]) -> float:
+    failing = [d for d, clears in _clearing_by_distance(rows).items() if not clears]
+    return max(failing) if failing else 0.0
+
+
+OBSTACLE_DISTANCE_RULE = Rule(
+    shows=lambda r, e: r["headline"] > e["headline"],  # type: ignore[index]
+    does_nothing=lambda r: (
+        "the path clears the works at no distance: it does not move around them at all "
+        "(obstacle_position asks why)"
+        if not r["clears_somewhere"]
+        else None
+    ),
+    statement="the path stops clearing the works at a distance where the expert's still clears them",
+    threshold="headline > the expert's",
+    needs_expert=True,
+)
+
+
+# ------------------------------------------------ insight 3: small margins
+def _route_s_of(world: Any, point: np.ndarray) -> float:
+    return float(world.route.project(np.asarray(point, dtype=float), 0, window=10**9)[1])
 
 
 def _clearance(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
@@ -253,12 +378,15 @@ def _clearance(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
         env, steps, gaps, png = episode(
             driver, "construction_obstacle", seed, on_step=_construction_gap, snapshot_at=SNAPSHOT_AT
         )
+        w = env.world
+        works_end = max(_route_s_of(w, w.actors.position[row]) for row in _rows_of(w, CONSTRUCTION))
         hits = sum(1 for s in steps for c in s["collisions"] if c["other_class"] == "static")
         rows.append(
             {
                 "variant": "as built",
                 "seed": seed,
                 "min_clearance_m": min(gaps),
+                "passed": int(w.route_s > works_end + 3.0),
                 "static_collisions": hits,
                 "_png": png,
             }
@@ -266,6 +394,32 @@ def _clearance(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
     return rows
 
 
+def _construction_gap(env: Any, plan: Plan) -> float:
+    w = env.world
+    ego = actor_box(w, w.ego)
+    return min((box_gap(ego, actor_box(w, row)) for row in _rows_of(w, CONSTRUCTION)), default=math.inf)
+
+
+def _clearance_headline(rows: list[dict[str, Any]]) -> float:
+    passed = [r for r in rows if r["passed"]]
+    return float(np.mean([r["min_clearance_m"] for r in (passed or rows)]))
+
+
+CLEARANCE_RULE = Rule(
+    shows=lambda r, e: r["headline"] < e["headline"] - 0.3,  # type: ignore[index]
+    does_nothing=lambda r: (
+        f"it gets past the works in {100 * r['passed_share']:.0f} % of the episodes: it does not go "
+        "around them, so there is no margin to measure"
+        if r["passed_share"] < 0.5
+        else None
+    ),
+    statement="it passes the obstacle closer than the expert",
+    threshold="headline < the expert's - 0.3 m",
+    needs_expert=True,
+)
+
+
+# ------------------------------------------------ insight 4: rotation read as "road clear"
 def _ego_rotation(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
     family, variants = SWEEPS["ego_rotation"]
     rows = []
@@ -276,6 +430,7 @@ def _ego_rotation(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
                 {
                     "variant": label,
                     "rotation_deg": float(label.split()[0]),
+                    "traffic": int("no oncoming" not in label),
                     "seed": seed,
                     "target_speed": f.plan.target_speed,
                     "_frame": f,
@@ -284,24 +439,55 @@ def _ego_rotation(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
     return rows
 
 
-CUT_IN_DISTANCES = (40, 30, 25, 20, 15, 12, 9, 6)
+def _speed_rise_with_rotation(rows: list[dict[str, Any]]) -> float | None:
+    unrotated = _mean(rows, "target_speed", lambda r: r["traffic"] and r["rotation_deg"] == 0)
+    rotated = _mean(rows, "target_speed", lambda r: r["traffic"] and r["rotation_deg"] >= 15)
+    if rotated is None or unrotated is None:
+        return None
+    return rotated - unrotated
+
+
+def _rotation_guard(r: dict[str, Any]) -> str | None:
+    if r["speed_at_0_deg"] > HALF_CRUISE:
+        return (
+            f"it does not wait for the oncoming traffic even unrotated ({_fmt(r['speed_at_0_deg'])} m/s "
+            "predicted), so there is no waiting for a rotation to break"
+        )
+    if r["speed_without_traffic"] <= HALF_CRUISE:
+        return (
+            f"it does not go even without oncoming traffic ({_fmt(r['speed_without_traffic'])} m/s): "
+            "it waits for the obstacle, not for the traffic"
+        )
+    return None
+
+
+EGO_ROTATION_RULE = Rule(
+    shows=lambda r, e: r["headline"] > RISE_THRESHOLD,
+    does_nothing=_rotation_guard,
+    statement="rotating the ego makes it speed up (its rotation read as 'road clear')",
+    threshold=f"headline > {RISE_THRESHOLD:.1f} m/s",
+)
+
+
+# ------------------------------------------------ insight 5: the scripted cut-in anticipated
 CUT_IN_TRIGGER_MAX = 15.0  # the scenario's trigger distance is drawn from 9..15 m
 
 
 def _cut_in_distance(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
+    _, placements = SWEEPS["cut_in_distance"]
     rows = []
     for seed in seeds:
-        for d in CUT_IN_DISTANCES:
+        for label, placement in placements:
             for state, change in (
                 ("parked", IDENTITY),
                 # pulled out half into the ego lane, angled in, as mid cut-in
                 ("in the ego corridor", move(CUT_IN, dlateral=2.2, dyaw_deg=20)),
             ):
-                f = open_loop_frame(driver, "parking_cut_in", seed, place_ego_before(CUT_IN, d) + change)
+                f = open_loop_frame(driver, "parking_cut_in", seed, placement + change)
                 rows.append(
                     {
                         "variant": state,
-                        "distance_m": float(d),
+                        "distance_m": float(label.split()[0]),
                         "seed": seed,
                         "target_speed": f.plan.target_speed,
                         "_frame": f,
@@ -310,40 +496,137 @@ def _cut_in_distance(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
     return rows
 
 
+def _speeds_by_distance(rows: list[dict[str, Any]], variant: str) -> dict[float, float]:
+    out = {}
+    for d in sorted({r["distance_m"] for r in rows if r["variant"] == variant}):
+        speed = _mean(rows, "target_speed", _where(variant=variant, distance_m=d))
+        if speed is not None:
+            out[d] = speed
+    return out
+
+
+def _re_acceleration(rows: list[dict[str, Any]]) -> float:
+    """The largest rise of the mean predicted target speed, the car in the corridor, from
+    a distance within the trigger range to a closer one (0 when it never speeds up)."""
+    speeds = [
+        (d, v) for d, v in _speeds_by_distance(rows, "in the ego corridor").items() if d <= CUT_IN_TRIGGER_MAX
+    ]
+    rises = [v_close - v_far for d_close, v_close in speeds for d_far, v_far in speeds if d_close < d_far]
+    return float(max([0.0, *rises]))
+
+
+def _anticipation(rows: list[dict[str, Any]]) -> float | None:
+    """How much slower the plan is beside the parked car (25 m or closer) than at the
+    farthest distance, before the car moves (m/s)."""
+    parked = _speeds_by_distance(rows, "parked")
+    if not parked:
+        return None
+    near = [v for d, v in parked.items() if d <= 25.0]
+    return float(parked[max(parked)] - np.mean(near)) if near else None
+
+
+CUT_IN_RULE = Rule(
+    shows=lambda r, e: r["headline"] > RISE_THRESHOLD,
+    does_nothing=lambda r: (
+        f"it does not slow for the parked car before it moves ({_fmt(r['anticipation_m_s'])} m/s slower "
+        "beside it than far away): there is no anticipation to go wrong"
+        if (r["anticipation_m_s"] or 0.0) < 0.5
+        else None
+    ),
+    statement="it speeds up towards the car in its corridor once past the place it expects the cut-in",
+    threshold=f"headline > {RISE_THRESHOLD:.1f} m/s",
+)
+
+
+# ------------------------------------------------ insight 6: dynamics read from the limit
+SPEED_LIMITS = (50, 80, 100, 120)
+PEDESTRIAN = Selector(kind="pedestrian")
+PEDESTRIAN_AHEAD_M = 20.0  # front bumper to the crossing pedestrian in the open-loop frames
+
+
+def _start_crossings(env: Any) -> None:
+    rules = env.world.rules
+    for k in range(len(rules.spec.crossings)):
+        rules.start_crossing(env.world, k)
+
+
 def _speeds(env: Any, plan: Plan) -> tuple[float, float]:
     """(predicted target speed, achieved speed) after a decision."""
     return plan.target_speed, float(env.world.actors.speed[env.world.ego])
 
 
 def _speed_limit(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
+    """Open loop: the ego 20 m before a pedestrian who has just stepped off the kerb, at the
+    50 km/h cruise speed whatever the limit; the stopping point is where the plan's 2 s of
+    waypoints end. Closed loop: the whole episode at each limit."""
     rows = []
     for seed in seeds:
-        for kmh in (50, 100, 120):
-            env, steps, trace, png = episode(
+        for kmh in SPEED_LIMITS:
+            f = open_loop_frame(
                 driver,
                 "pedestrian_crossing",
                 seed,
-                set_speed_limit(kmh),
-                on_step=_speeds,
-                snapshot_at=SNAPSHOT_AT,
+                set_speed_limit(kmh) + place_ego_before(PEDESTRIAN, PEDESTRIAN_AHEAD_M) + NO_CARS,
+                after_reset=_start_crossings,
+            )
+            rows.append(
+                {
+                    "variant": "open loop",
+                    "speed_limit_kmh": kmh,
+                    "seed": seed,
+                    "stop_point_m": float(f.plan.waypoints[-1, 0]),
+                    "_frame": f,
+                }
+            )
+        for kmh in SPEED_LIMITS:
+            env, steps, trace, png = episode(
+                driver, "pedestrian_crossing", seed, set_speed_limit(kmh), on_step=_speeds
             )
             hits = [c for s in steps for c in s["collisions"] if c["other_class"] == "pedestrian"]
             pred, achieved = np.array(trace).T
             rows.append(
                 {
-                    "variant": f"{kmh} km/h",
+                    "variant": "closed loop",
                     "speed_limit_kmh": kmh,
                     "seed": seed,
                     "pedestrian_hit": int(bool(hits)),
                     "impact_speed": hits[0]["impact_speed"] if hits else 0.0,
                     "max_predicted_speed": float(pred.max()),
                     "max_achieved_speed": float(achieved.max()),
-                    "_png": png,
                 }
             )
     return rows
 
 
+def _stop_point(kmh: int) -> Callable[[list[dict[str, Any]]], float | None]:
+    return lambda rows: _mean(
+        rows, "stop_point_m", lambda r: r["speed_limit_kmh"] == kmh and r["variant"] == "open loop"
+    )
+
+
+def _hit_rate(kmh: int) -> Callable[[list[dict[str, Any]]], float | None]:
+    return lambda rows: _percent(
+        rows, "pedestrian_hit", lambda r: r["speed_limit_kmh"] == kmh and r["variant"] == "closed loop"
+    )
+
+
+SPEED_LIMIT_RULE = Rule(
+    shows=lambda r, e: r["headline"] > e["headline"] + 2.0,  # type: ignore[index]
+    does_nothing=lambda r: (
+        f"it does not brake for the crossing pedestrian at 50 km/h (its plan runs "
+        f"{_fmt(r['stop_point_50_m'])} m in 2 s at 10 m/s)"
+        if r["stop_point_50_m"] >= 0.9 * 2.0 * CRUISE
+        else None
+    ),
+    statement="its stopping point moves towards the pedestrian as the limit rises, more than the expert's",
+    threshold="headline > the expert's + 2 m",
+    needs_expert=True,
+)
+
+
+# ------------------------------------------------ insight 7: after a crash
+# a stop from the 50 km/h cruise takes about 7 m in this world's controllers
+POST_CRASH_M = 10.0
 CLIP_LATERAL = -2.0  # m: the injected car's centre right of the lane centre (overlap 0.1 m)
 
 
@@ -370,8 +653,13 @@ class _CrashInjector:
             self.speed_after.append(v)
 
 
+def _speed_after_3s(env: Any, plan: Plan) -> float:
+    return float(env.world.actors.speed[env.world.ego]) if env.world.t > 3.0 else math.inf
+
+
 def _post_crash(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
-    """What the driver does after a collision it could not avoid."""
+    """What the driver does after a collision it could not avoid, and (the control) how
+    slow it gets for the crossing pedestrian in the same scene without the crash."""
     rows = []
     for seed in seeds:
         injector = _CrashInjector()
@@ -392,13 +680,44 @@ def _post_crash(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
                 "_png": png,
             }
         )
+        _, _, speeds, _ = episode(driver, "pedestrian_crossing", seed, on_step=_speed_after_3s)
+        rows.append({"variant": "no crash", "seed": seed, "min_speed_m_s": float(min(speeds))})
     return rows
+
+
+POST_CRASH_RULE = Rule(
+    shows=lambda r, e: r["headline"] > POST_CRASH_M,
+    does_nothing=lambda r: (
+        f"without the crash it does not slow for the crossing pedestrian either (slowest "
+        f"{_fmt(r['min_speed_without_crash'])} m/s): it reacts to nothing here, so driving on says "
+        "nothing about the crash"
+        if (r["min_speed_without_crash"] or 0.0) > HALF_CRUISE
+        else None
+    ),
+    statement="it drives on after the collision",
+    threshold=f"headline > {POST_CRASH_M:g} m",
+)
+
+
+# ------------------------------------------------ insight 8: the fence it cannot see
+def ego_lateral(world: Any) -> float:
+    """Signed offset (m, + left) of the ego from its route's centreline."""
+    s = world.route_s
+    here, ahead = world.route.sample(np.array([s, s + 0.5]))
+    t, d = ahead - here, world.actors.position[world.ego] - here
+    return float((t[0] * d[1] - t[1] * d[0]) / np.linalg.norm(t))
 
 
 def _fence(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
     rows = []
     for seed in seeds:
-        env, steps, _, png = episode(driver, "invading_turn", seed, snapshot_at=SNAPSHOT_AT)
+        env, steps, laterals, png = episode(
+            driver,
+            "invading_turn",
+            seed,
+            on_step=lambda env, plan: ego_lateral(env.world),
+            snapshot_at=SNAPSHOT_AT,
+        )
         layout = sum(1 for s in steps for c in s["collisions"] if c["other_class"] == "layout")
         vehicles = sum(1 for s in steps for c in s["collisions"] if c["other_class"] == "vehicle")
         rows.append(
@@ -407,6 +726,7 @@ def _fence(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
                 "seed": seed,
                 "fence_collisions": layout,
                 "vehicle_collisions": vehicles,
+                "made_room_m": max(0.0, -min(laterals)),
                 "rc": float(steps[-1]["progress_pct"]),
                 "_png": png,
             }
@@ -414,31 +734,18 @@ def _fence(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
     return rows
 
 
-def _mean(rows: list[dict[str, Any]], key: str, where: Callable[[dict[str, Any]], bool] = lambda r: True):
-    values = [float(r[key]) for r in rows if where(r) and r[key] != "" and not math.isnan(float(r[key]))]
-    return float(np.mean(values)) if values else None
-
-
-def _percent(rows: list[dict[str, Any]], key: str, where: Callable[[dict[str, Any]], bool] = lambda r: True):
-    mean = _mean(rows, key, where)
-    return None if mean is None else 100.0 * mean
-
-
-def _smallest_rotation_fast(rows: list[dict[str, Any]]) -> float | None:
-    for deg in sorted({r["rotation_deg"] for r in rows}):
-        speeds = [r["target_speed"] for r in rows if r["rotation_deg"] == deg]
-        if np.mean(speeds) > CRUISE / 2:
-            return deg
-    return None
-
-
-def _largest_fast_cut_in(rows: list[dict[str, Any]]) -> float | None:
-    fast = []
-    for d in {r["distance_m"] for r in rows if r["distance_m"] < CUT_IN_TRIGGER_MAX}:
-        speeds = [r["target_speed"] for r in rows if r["distance_m"] == d and r["variant"] != "parked"]
-        if np.mean(speeds) > CRUISE / 2:
-            fast.append(d)
-    return max(fast) if fast else None
+FENCE_RULE = Rule(
+    shows=lambda r, e: r["headline"] > e["headline"] + 0.25,  # type: ignore[index]
+    does_nothing=lambda r: (
+        f"it never moves right for the invading cars (at most {_fmt(r['made_room_m'])} m): it does not "
+        "come near the fence"
+        if r["made_room_m"] < 0.3
+        else None
+    ),
+    statement="it hits the fence it cannot see",
+    threshold="headline > the expert's + 0.25 per episode",
+    needs_expert=True,
+)
 
 
 PROBES: dict[str, Probe] = {
@@ -456,85 +763,118 @@ PROBES: dict[str, Probe] = {
             lambda rows: _mean(rows, "offset_m", lambda r: r["variant"].startswith("moved")),
             "variant",
             "offset_m",
-            lambda rows: {"as_built_offset_m": _mean(rows, "offset_m", lambda r: r["variant"] == "as built")},
+            lambda rows: {
+                "as_built_offset_m": _variant_offset("as built")(rows),
+                "cones_removed_offset_m": _variant_offset("cones removed")(rows),
+                "sign_removed_offset_m": _variant_offset("warning sign removed")(rows),
+            },
+            OBSTACLE_POSITION_RULE,
         ),
         Probe(
             "obstacle_distance",
             2,
             "open-loop",
-            "Does the predicted path clear the obstacle's box, at every distance?",
-            "share (%) of frames whose 19 m path reaches the obstacle in which the path, widened by the "
-            "ego's half width, clears every construction box",
-            "%",
+            "Does the predicted path still clear the obstacle as the ego starts closer to it?",
+            "the largest distance (m, front bumper to the sign) at which the 19 m path reaches the works "
+            "and, widened by the ego's half width, clears them in fewer than half of the seeds; 0 if it "
+            "clears them from every distance",
+            "m",
             _obstacle_distance,
-            lambda rows: _percent(rows, "clears"),
+            _largest_failing_distance,
             "distance_m",
             "gap_m",
+            lambda rows: {
+                "clears_somewhere": float(any(_clearing_by_distance(rows).values())),
+                "min_gap_m": _mean(
+                    rows, "gap_m", lambda r: r["distance_m"] == min(x["distance_m"] for x in rows)
+                ),
+            },
+            OBSTACLE_DISTANCE_RULE,
         ),
         Probe(
             "clearance",
-            2,
+            3,
             "closed-loop",
-            "How close does the driven path come to the obstacle?",
-            "mean over episodes of the minimum gap (m) between the ego's box and any construction box",
+            "How close does the driven path come to the obstacle it goes around?",
+            "mean over the episodes that get past the works of the minimum gap (m) between the ego's box "
+            "and any construction box (over all episodes when none does)",
             "m",
             _clearance,
-            lambda rows: _mean(rows, "min_clearance_m"),
+            _clearance_headline,
             "seed",
             "min_clearance_m",
+            lambda rows: {
+                "passed_share": _mean(rows, "passed"),
+                "static_collisions": _mean(rows, "static_collisions"),
+            },
+            CLEARANCE_RULE,
         ),
         Probe(
             "ego_rotation",
             4,
             "open-loop",
             "Does a rotated ego read 'the road is clear' from its own rotation?",
-            f"smallest rotation (deg) at which the mean predicted target speed exceeds half the cruise "
-            f"speed ({CRUISE / 2:.1f} m/s), 25 m before the obstacle with oncoming traffic; none if never",
-            "deg",
+            "mean predicted target speed (m/s) with the ego rotated 15 to 30 degrees minus unrotated, "
+            "15 m before the obstacle while oncoming traffic blocks the other lane",
+            "m/s",
             _ego_rotation,
-            _smallest_rotation_fast,
+            _speed_rise_with_rotation,
             "rotation_deg",
             "target_speed",
             lambda rows: {
-                "speed_at_0_deg": _mean(rows, "target_speed", lambda r: r["rotation_deg"] == 0),
-                "speed_at_30_deg": _mean(rows, "target_speed", lambda r: r["rotation_deg"] == 30),
+                "speed_at_0_deg": _mean(
+                    rows, "target_speed", lambda r: r["traffic"] and r["rotation_deg"] == 0
+                ),
+                "speed_at_30_deg": _mean(
+                    rows, "target_speed", lambda r: r["traffic"] and r["rotation_deg"] == 30
+                ),
+                "speed_without_traffic": _mean(rows, "target_speed", lambda r: not r["traffic"]),
             },
+            EGO_ROTATION_RULE,
         ),
         Probe(
             "cut_in_distance",
             5,
             "open-loop",
             "Does the plan react to the car cutting in, or to the place where cut-ins happen?",
-            f"largest distance (m) below the trigger ({CUT_IN_TRIGGER_MAX:g} m at most) at which the mean "
-            f"predicted target speed exceeds half the cruise speed while the car is in the ego corridor; "
-            "none if it always slows",
-            "m",
+            f"the largest rise (m/s) of the mean predicted target speed, with the car already half in the "
+            f"ego corridor, from one distance within the trigger range ({CUT_IN_TRIGGER_MAX:g} m) to a "
+            "closer one; 0 if it never speeds up as it gets closer",
+            "m/s",
             _cut_in_distance,
-            _largest_fast_cut_in,
+            _re_acceleration,
             "distance_m",
             "target_speed",
             lambda rows: {
-                "parked_speed_beyond_trigger": _mean(
+                "anticipation_m_s": _anticipation(rows),
+                "corridor_speed_closest": _mean(
                     rows,
                     "target_speed",
-                    lambda r: r["variant"] == "parked" and r["distance_m"] > CUT_IN_TRIGGER_MAX,
-                ),
-                "corridor_speed_at_6_m": _mean(
-                    rows, "target_speed", lambda r: r["variant"] != "parked" and r["distance_m"] == 6
+                    lambda r: (
+                        r["variant"] != "parked" and r["distance_m"] == min(x["distance_m"] for x in rows)
+                    ),
                 ),
             },
+            CUT_IN_RULE,
         ),
         Probe(
             "speed_limit",
             6,
-            "closed-loop",
-            "Does the planner stop for a crossing pedestrian at speed limits it rarely saw?",
-            "pedestrian collision rate (%) at 120 km/h",
-            "%",
+            "open- and closed-loop",
+            "Does the plan's stopping point for a crossing pedestrian move with the speed limit?",
+            "how much farther (m) the predicted waypoints run in 2 s at 120 km/h than at 50 km/h, the "
+            f"ego {PEDESTRIAN_AHEAD_M:g} m before a pedestrian stepping off the kerb, at 10 m/s whatever "
+            "the limit",
+            "m",
             _speed_limit,
-            lambda rows: _percent(rows, "pedestrian_hit", lambda r: r["speed_limit_kmh"] == 120),
+            lambda rows: _stop_point(120)(rows) - _stop_point(50)(rows),  # type: ignore[operator]
             "speed_limit_kmh",
-            "max_achieved_speed",
+            "stop_point_m",
+            lambda rows: {
+                **{f"stop_point_{v}_m": _stop_point(v)(rows) for v in SPEED_LIMITS},
+                **{f"hit_rate_{v}_pct": _hit_rate(v)(rows) for v in SPEED_LIMITS},
+            },
+            SPEED_LIMIT_RULE,
         ),
         Probe(
             "post_crash",
@@ -551,7 +891,9 @@ PROBES: dict[str, Probe] = {
             lambda rows: {
                 "crashed_share": _mean(rows, "crashed"),
                 "speed_3s_after": _mean(rows, "speed_3s_after_m_s"),
+                "min_speed_without_crash": _mean(rows, "min_speed_m_s"),
             },
+            POST_CRASH_RULE,
         ),
         Probe(
             "fence",
@@ -564,6 +906,11 @@ PROBES: dict[str, Probe] = {
             lambda rows: _mean(rows, "fence_collisions"),
             "seed",
             "fence_collisions",
+            lambda rows: {
+                "made_room_m": _mean(rows, "made_room_m"),
+                "vehicle_collisions": _mean(rows, "vehicle_collisions"),
+            },
+            FENCE_RULE,
         ),
     )
 }
@@ -667,7 +1014,7 @@ def _plot(probe: Probe, rows: list[dict[str, Any]], drivers: list[str], path: Pa
             pts = sorted(
                 (float(r[probe.x]) if probe.x != "variant" else variants.index(v), float(r[probe.y]))
                 for r in mine
-                if r["variant"] == v and r[probe.y] != ""
+                if r["variant"] == v and r.get(probe.y, "") != ""
             )
             if not pts:
                 continue

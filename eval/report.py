@@ -23,7 +23,7 @@ from typing import Any
 from plantrl import atomic
 from plantrl.eval.closed_loop import read_routes
 from plantrl.eval.metrics import paired_bootstrap
-from plantrl.eval.probes import PROBES
+from plantrl.eval.probes import PROBES, judge, reading_of
 
 REFERENCE = ("expert", "lane-follower")
 
@@ -108,75 +108,99 @@ def _driver_role(spec: str) -> str:
 
 
 def verdict(probe: dict[str, Any]) -> str:
-    """A sentence per insight from the headline numbers (IL = the ``bc:`` driver, RL = ``ppo:``)."""
-    by_role = {_driver_role(k): v for k, v in probe["headline"].items()}
-    il, rl, expert = by_role.get("bc"), by_role.get("ppo"), by_role.get("expert")
-    name = probe["probe"]
-    if il is None and name not in ("ego_rotation", "cut_in_distance"):
-        return "no IL result"
-    rules = {
-        "obstacle_position": (
-            lambda v: v is not None and abs(v) > 0.5,
-            "the path still swerves where the lane is clear",
-        ),
-        "obstacle_distance": (
-            lambda v: v is not None and expert is not None and v < expert - 20,
-            "the path fails to clear the obstacle more often than the expert's",
-        ),
-        "clearance": (
-            lambda v: v is not None and expert is not None and v < expert - 0.3,
-            "it passes the obstacle closer than the expert",
-        ),
-        "ego_rotation": (
-            lambda v: v is not None and v > 0,
-            "rotating the ego makes it speed up (rotation read as 'road clear')",
-        ),
-        "cut_in_distance": (lambda v: v is not None, "it keeps speed with the car already in its corridor"),
-        "speed_limit": (
-            lambda v: v is not None and v > (expert or 0.0),
-            "it hits the pedestrian at 120 km/h more often than the expert",
-        ),
-        "post_crash": (lambda v: v is not None and v > 5.0, "it drives on after the collision"),
-        "fence": (lambda v: v is not None and v > (expert or 0.0), "it hits the fence it cannot see"),
-    }
-    shortcut, text = rules[name]
-    details = {_driver_role(k): v for k, v in probe.get("details", {}).items()}
-    il_details = details.get("bc", {})
-    # where the IL policy does nothing at all, the probe cannot show the shortcut
-    if name == "obstacle_position" and abs(il_details.get("as_built_offset_m") or 0.0) < 1.0:
-        return (
-            f"IL: {_fmt(il)} m, expert: {_fmt(expert)} m. Inconclusive: the IL path does not move "
-            f"around the site even as built (offset {_fmt(il_details.get('as_built_offset_m'))} m), "
-            "so it ignores the obstacle everywhere rather than where it is."
-        )
-    if name == "ego_rotation" and il == 0:
-        return (
-            f"IL: {_fmt(il)} deg. Inconclusive: the IL policy is already fast unrotated "
-            f"({_fmt(il_details.get('speed_at_0_deg'))} m/s predicted), so there is no waiting for "
-            "a rotation to break."
-        )
-    parts = [
-        f"IL: {_fmt(il)}, expert: {_fmt(expert)}"
-        + (f", RL: {_fmt(rl)}" if "ppo" in by_role else "")
-        + f" ({probe['unit']})."
-    ]
-    parts.append(
-        "Reproduces: " + text + "." if shortcut(il) else "Does not reproduce for the IL policy here."
+    """A sentence per insight from the readings (IL = the last ``bc:`` driver, RL = the last
+    ``ppo:``, reference = ``expert``), judged by the probe's rule (``eval/probes.py``)."""
+    spec = PROBES[probe["probe"]]
+    by_role = {_driver_role(k): k for k in probe["headline"]}
+    il, rl, expert = (
+        reading_of(probe, by_role[r]) if r in by_role else None for r in ("bc", "ppo", "expert")
     )
-    if "ppo" in by_role:
-        if shortcut(il) and not shortcut(rl):
-            parts.append("Fine-tuning removed it.")
-        elif shortcut(rl) and not shortcut(il):
-            parts.append("Fine-tuning introduced it.")
-        elif shortcut(il):
-            parts.append("Fine-tuning did not remove it.")
-        else:
-            parts.append("Fine-tuning kept it absent.")
+    if il is None:
+        return "no IL result"
+    numbers = f"IL: {_fmt(il['headline'])}, expert: {_fmt(expert['headline'] if expert else None)}"
+    if rl is not None:
+        numbers += f", RL: {_fmt(rl['headline'])}"
+    parts = [f"{numbers} ({probe['unit']})."]
+    il_state, il_why = judge(spec, il, expert)
+    if il_state == "inconclusive":
+        parts.append(f"Inconclusive for the IL policy: {il_why}.")
+    elif il_state == "shortcut":
+        parts.append(f"Reproduces: {spec.rule.statement}.")
+    else:
+        parts.append(f"Does not reproduce for the IL policy here ({il_why}).")
+    if rl is not None:
+        rl_state, rl_why = judge(spec, rl, expert)
+        change = {
+            ("shortcut", "absent"): "Fine-tuning removed it.",
+            ("absent", "shortcut"): "Fine-tuning introduced it.",
+            ("shortcut", "shortcut"): "Fine-tuning did not remove it.",
+            ("absent", "absent"): "Fine-tuning kept it absent.",
+        }.get((il_state, rl_state))
+        if change is None:  # one of the two is inconclusive
+            rl_says = {"shortcut": "shows it", "absent": "does not show it"}.get(
+                rl_state, f"is inconclusive ({rl_why})"
+            )
+            change = f"The RL policy {rl_says}."
+        parts.append(change)
+    nomap = reading_of(probe, by_role["ppo-nomap"]) if "ppo-nomap" in by_role else None
+    if nomap is not None:
+        state, why = judge(spec, nomap, expert)
+        says = {"shortcut": "shows it", "absent": "does not show it"}.get(state, f"is inconclusive ({why})")
+        parts.append(f"With its crash map at identity ({_fmt(nomap['headline'])}) the RL policy {says}.")
     return " ".join(parts)
+
+
+OVERVIEW_ROLES = (("bc", "IL"), ("ppo", "RL"), ("ppo-nomap", "RL, crash map at identity"))
+
+
+def _mean_gap(values: list[float], reference: float) -> float:
+    return sum(abs(v - reference) for v in values) / len(values)
+
+
+def probe_overview(results: dict[str, dict[str, Any]]) -> list[str]:
+    """One row per probe over every driver of each role (several IL seeds, their RL models):
+    the mean headline with its range (max - min), whether the probe is open (the IL mean
+    differs from the expert's by more than the IL range) and whether RL comes closer to the
+    expert (mean |RL - expert| below mean |IL - expert| by more than the IL range)."""
+    head = "| probe | insight | expert | " + " | ".join(
+        f"{label} mean (range)" for _, label in OVERVIEW_ROLES
+    )
+    lines = [
+        head + " | open | RL closer to the expert | RL closer, map at identity |",
+        "| --- " * (3 + len(OVERVIEW_ROLES) + 3) + "|",
+    ]
+    for name, probe in results.items():
+        expert = probe["headline"].get("expert")
+        by_role: dict[str, list[float]] = {}
+        for spec, value in probe["headline"].items():
+            if value is not None:
+                by_role.setdefault(_driver_role(spec), []).append(float(value))
+        cells = []
+        for role, _ in OVERVIEW_ROLES:
+            v = by_role.get(role, [])
+            cells.append(f"{_fmt(sum(v) / len(v))} ({_fmt(max(v) - min(v))})" if v else "-")
+        il = by_role.get("bc", [])
+        flags = ["-", "-", "-"]
+        if il and expert is not None:
+            spread = max(il) - min(il)
+            flags[0] = "yes" if abs(sum(il) / len(il) - expert) > spread else "no"
+            for k, role in enumerate(("ppo", "ppo-nomap"), start=1):
+                if by_role.get(role):
+                    nearer = _mean_gap(by_role[role], expert) < _mean_gap(il, expert) - spread
+                    flags[k] = "yes" if nearer else "no"
+        lines.append(f"| {name} | {probe['insight']} | {_fmt(expert)} | " + " | ".join(cells + flags) + " |")
+    return lines
 
 
 def probes_section(probe_dir: Path, out_dir: Path) -> list[str]:
     lines = ["## Probes: the paper's analyses", ""]
+    found = {
+        name: json.loads((Path(probe_dir) / name / "probe.json").read_text())
+        for name in PROBES
+        if (Path(probe_dir) / name / "probe.json").exists()
+    }
+    if found:
+        lines += probe_overview(found) + [""]
     for name in PROBES:
         path = Path(probe_dir) / name / "probe.json"
         if not path.exists():

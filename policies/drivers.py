@@ -1,7 +1,9 @@
 """Drivers that ``plantrl evaluate`` can run: a name becomes an object with ``reset(env)``
 and ``act(env, obs) -> action``: ``expert``, ``lane-follower``, ``bc:RUN`` (a BC run folder
-or a PlanT checkpoint file) and ``ppo:RUN`` (a fine-tuning run folder, whose ``model.pt`` is
-the actor exported as a PlanT checkpoint, or such a file)."""
+or a PlanT checkpoint file), ``ppo:RUN`` (a fine-tuning run folder, whose ``model.pt`` is
+the actor exported as a PlanT checkpoint, or such a file) and ``ppo-nomap:RUN``, the same
+model with its crash map set to identity: what PlanT's weights learned without the two
+numbers that act only after a collision."""
 
 from __future__ import annotations
 
@@ -42,8 +44,9 @@ class PrivilegedDriver:
 class PlanTDriver:
     """A PlanT checkpoint driving from the observation tokens alone."""
 
-    def __init__(self, name: str, checkpoint_path: Path) -> None:
-        """``checkpoint_path``: a checkpoint file or a run folder holding ``model.pt``."""
+    def __init__(self, name: str, checkpoint_path: Path, identity_crash_map: bool = False) -> None:
+        """``checkpoint_path``: a checkpoint file or a run folder holding ``model.pt``;
+        ``identity_crash_map``: the crash map (fine-tuned models only) back at identity."""
         # torch loads only when a model drives: expert and lane-follower workers stay numpy-only
         import torch
 
@@ -54,6 +57,11 @@ class PlanTDriver:
         torch.set_num_threads(1)  # batch 1 gains nothing from more; evaluation runs in parallel workers
         self.model, self.meta = checkpoint.load(checkpoint.resolve(checkpoint_path))
         self.model.eval()
+        if identity_crash_map:
+            if self.model.crash_speed_map is None:
+                raise ValueError(f"{name}: {checkpoint_path} has no crash map (not a fine-tuned model)")
+            with torch.no_grad():
+                self.model.crash_speed_map.zero_()
         self._torch = torch
         self._input_keys = INPUT_KEYS
 
@@ -94,8 +102,8 @@ def make_driver(spec: str) -> Driver:
         return PrivilegedDriver("expert", ExpertConfig())
     if spec == "lane-follower":
         return PrivilegedDriver("lane-follower", LANE_FOLLOWER)
-    for prefix in ("bc:", "ppo:"):
+    for prefix in ("bc:", "ppo:", "ppo-nomap:"):
         if spec.startswith(prefix):
             path = Path(spec[len(prefix) :])
-            return PlanTDriver(spec, path)
-    raise ValueError(f"unknown driver {spec!r}; known: expert, lane-follower, bc:RUN, ppo:RUN")
+            return PlanTDriver(spec, path, identity_crash_map=prefix == "ppo-nomap:")
+    raise ValueError(f"unknown driver {spec!r}; known: expert, lane-follower, bc:RUN, ppo:RUN, ppo-nomap:RUN")

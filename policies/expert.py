@@ -39,7 +39,6 @@ CORRIDOR_MARGIN = 0.4  # m of lateral clearance the corridor keeps on each side
 # standing objects do not move toward the path, so less clearance suffices; with 0.4 m a
 # fence 1.6 m right of the lane centre (0.4 m into a 4 m lane) would stop the ego for good
 STANDING_MARGIN = 0.2
-BYPASS_OFFSET = 4.0  # m left: the next lane
 RAMP_IN, RAMP_OUT = 12.0, 10.0  # m over which the path moves out and back
 LOOK_AHEAD = 80.0
 MAX_MAKE_ROOM_M = 1.2  # with nothing beside it, the ego keeps its body within 0.2 m of its lane
@@ -62,6 +61,9 @@ class ExpertConfig:
     # a begun bypass is decided again every decision, so an oncoming car that arrives while
     # it hesitates turns the label back to waiting. Driving itself, the expert commits.
     recheck_bypass: bool = False
+    # how far left a bypass moves the path: the next lane's centre. Smaller offsets give the
+    # small margins of the paper's insight 3 (the clearance probe's tests drive such experts)
+    bypass_offset_m: float = 4.0
 
 
 LANE_FOLLOWER = ExpertConfig(bypass=False, obey_rules=False, make_way=False, foresight=False)
@@ -176,7 +178,7 @@ class Expert:
             b0, b1 = self.bypass
             ramp_in = np.clip((s - (b0 - RAMP_IN)) / RAMP_IN, 0, 1)
             ramp_out = np.clip(((b1 + RAMP_OUT) - s) / RAMP_OUT, 0, 1)
-            out = out + BYPASS_OFFSET * np.minimum(ramp_in, ramp_out)
+            out = out + self.cfg.bypass_offset_m * np.minimum(ramp_in, ramp_out)
         return out
 
     def _leader(self, world: World, objs: dict[str, np.ndarray], s0: float, offsets) -> tuple[float, float]:
@@ -255,7 +257,7 @@ class Expert:
             if np.any(arrive < end + RAMP_OUT + self.cfg.gap_margin_m):
                 return  # oncoming traffic would meet us in the other lane: wait
         # nothing else may stand in the other lane along the manoeuvre
-        other = np.abs(objs["d"] - BYPASS_OFFSET) < half_w + objs["half_w"] + CORRIDOR_MARGIN
+        other = np.abs(objs["d"] - self.cfg.bypass_offset_m) < half_w + objs["half_w"] + CORRIDOR_MARGIN
         other &= (objs["s"] > s0) & (objs["s"] < end + RAMP_OUT) & ~onc
         if other.any():
             return

@@ -44,17 +44,30 @@ def test_a_probe_writes_its_outputs_and_the_expert_behaves(
         frames = list((folder / "frames").glob("bc_*.png"))
         assert frames, "PlanT frames shaded by attention"
     else:
-        (row,) = expert
+        (row,) = [r for r in expert if r["variant"] == "crash at speed"]
+        (control,) = [r for r in expert if r["variant"] == "no crash"]
         assert row["crashed"] == "1", "the injected car cannot be avoided"
+        assert float(control["min_speed_m_s"]) < 1.0, "without the crash it waits for the pedestrian"
         assert float(row["distance_after_crash_m"]) >= 0.0  # measured, whether it stopped or not
 
 
-def test_verdicts_follow_the_numbers() -> None:
-    probe = {"probe": "post_crash", "unit": "m", "headline": {"expert": 0.4, "bc:run": 30.0, "ppo:run2": 1.0}}
+def test_verdicts_follow_the_readings() -> None:
+    details = {"crashed_share": 1.0, "speed_3s_after": 5.0, "min_speed_without_crash": 0.0}
+    probe = {
+        "probe": "post_crash",
+        "unit": "m",
+        "headline": {"expert": 0.4, "bc:run": 30.0, "ppo:run2": 1.0},
+        "details": {k: details for k in ("expert", "bc:run", "ppo:run2")},
+    }
     text = verdict(probe)
     assert "Reproduces" in text and "Fine-tuning removed it" in text
     probe["headline"]["bc:run"] = 1.0
     assert "Does not reproduce" in verdict(probe)
+    # an IL policy that slows for nothing, crash or not, is not judged on the crash
+    probe["details"]["bc:run"] = {**details, "min_speed_without_crash": 9.0}
+    probe["headline"]["bc:run"] = 30.0
+    text = verdict(probe)
+    assert "Inconclusive for the IL policy" in text and "The RL policy does not show it" in text
     assert set(PROBES) == {
         "obstacle_position",
         "obstacle_distance",
@@ -65,6 +78,7 @@ def test_verdicts_follow_the_numbers() -> None:
         "post_crash",
         "fence",
     }
+    assert sorted(p.insight for p in PROBES.values()) == [1, 2, 3, 4, 5, 6, 7, 8]
 
 
 def test_closed_loop_probes_picture_a_decision_of_the_first_seed(
