@@ -231,7 +231,7 @@ def show_text(target: str, seed: int) -> str:
     lines = [
         f"scenario {spec.name} (family {spec.family}) from {spec.source}, seed {seed}: valid",
         f"road: {spec.road['type']}, {table.n} lanes in the network; "
-        f"speed limit {spec.speed_limit_kmh:g} km/h",
+        f"speed limit {route.speed_limit_at(float(route.s[0])) * 3.6:.0f} km/h",
         f"route: {len(scene.route_lanes)} lane(s), {route.length:.1f} m; duration {scene.duration_s:g} s",
         f"bypass zones (lane-sequence m): {[(round(x, 1), round(y, 1)) for x, y in scene.bypass]}",
         f"{len(a)} actors:",

@@ -252,7 +252,7 @@ class ScenarioSpec:
     family: str
     description: str
     duration_s: float
-    speed_limit_kmh: float
+    speed_limit_kmh: Value
     road: dict[str, Any]
     route: dict[str, Any]
     ego: dict[str, Value]
@@ -341,7 +341,6 @@ def parse(text: str, source: str = "<string>") -> ScenarioSpec:
     family = rd.text(top, "family", "")
     description = rd.text(top, "description", "", default="")
     duration = rd.number(top, "duration_s", "", 40.0, 1.0, 1800.0)
-    limit = rd.number(top, "speed_limit_kmh", "", 50.0, 10.0, 130.0)
     road = _parse_road(rd, top["road"])
     route = _parse_route(rd, top.get("route", {}), road)
     variables: dict[str, Value] = {}
@@ -352,6 +351,7 @@ def parse(text: str, source: str = "<string>") -> ScenarioSpec:
             raise rd.fail(f"vars.{key}", "variable names are letters, digits and _")
         variables[key] = rd.value(raw_vars, key, "vars", None, -1e5, 1e5)
         rd.variables[key] = variables[key].bounds(rd.variables)
+    limit = rd.value(top, "speed_limit_kmh", "", 50.0, 10.0, 130.0)
     ego_raw = rd.mapping(top.get("ego", {}), "ego", {"s", "lateral", "yaw_deg", "speed"})
     ego = {
         "s": rd.value(ego_raw, "s", "ego", 10.0, 0.0, 1e4),
@@ -573,7 +573,8 @@ def build(spec: ScenarioSpec, rng: np.random.Generator) -> Scene:
     def draw(v: Value) -> float:
         return v.draw(rng, variables)
 
-    limit = kmh(spec.speed_limit_kmh)
+    # drawn after the variables, so files with a fixed limit draw exactly as before
+    limit = kmh(draw(spec.speed_limit_kmh))
     road = spec.road
     rules = RuleSpec(cycle=spec.light_cycle)
     actors = Actors()

@@ -9,6 +9,10 @@ Each probe writes ``OUT/<name>/rows.csv`` (one row per driver, variant and seed)
 ``plot.png`` (drivers side by side), ``probe.json`` (the headline number per driver with
 its definition) and, for PlanT drivers, ``frames/*.png``: the frame with the predicted path
 and waypoints, each object shaded by how much the plan queries attend to it.
+
+Each probe's ``Rule`` says when a driver's reading shows the paper's shortcut and when the
+driver does nothing the probe could test (``judge``); ``tests/eval/test_probe_verdicts.py``
+holds every rule to a scripted driver with the shortcut, one without, and the lane follower.
 """
 
 from __future__ import annotations

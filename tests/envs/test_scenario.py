@@ -96,6 +96,27 @@ def test_each_family_is_drivable_and_a_lane_follower_meets_its_hazard(family: st
     assert EXPECTED[family](steps), f"{family}: the lane follower did not meet the hazard"
 
 
+def test_a_drawn_speed_limit_reaches_every_lane_and_the_token(tmp_path: Path) -> None:
+    d = copy.deepcopy(VALID["construction_obstacle"])
+    d["speed_limit_kmh"] = {"choice": [50, 120]}
+    f = tmp_path / "limits.yaml"
+    f.write_text(_text(d))
+    seen = set()
+    spec = load(f)
+    for seed in range(8):
+        env = PlanTDrivingEnv(scene_factory=lambda rng: build(spec, rng))
+        obs, _ = env.reset(seed=seed)
+        limits = {round(float(v) * 3.6) for v in env.world.lanes.speed_limit}
+        assert len(limits) == 1, limits  # one limit per episode, on every lane
+        seen |= limits
+        assert int(obs["speed_limit"][0]) == {50: 0, 120: 3}[limits.pop()]
+    assert seen == {50, 120}
+    d["speed_limit_kmh"] = {"uniform": [50, 150]}
+    f.write_text(_text(d))
+    with pytest.raises(ScenarioError, match="speed_limit_kmh: out of range"):
+        load(f)
+
+
 # ---------------------------------------------------------------------------- malformed files
 def _text(d) -> str:
     return yaml.safe_dump(d, sort_keys=False)
