@@ -67,6 +67,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--probes", default="", help="a probe folder (plantrl probe --out)")
     p.add_argument("--out", default="report.md")
     p.add_argument("--baseline", default=None, help="the folder name others are paired against (default bc)")
+    p.add_argument("--preamble", default="", help="text under the title: what the drivers are")
     p.set_defaults(fn=cmd_report)
 
 
@@ -124,6 +125,7 @@ def cmd_report(args: argparse.Namespace) -> int:
         Path(args.probes) if args.probes else None,
         Path(args.out),
         args.baseline,
+        args.preamble,
     )
     print(f"wrote {path}")
     return 0

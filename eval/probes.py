@@ -202,6 +202,9 @@ class Rule:
     statement: str  # the shortcut in words, for the verdict
     threshold: str  # the rule as the probes page states it
     needs_expert: bool = False
+    # the headline of a driver without the shortcut, where the expert is no reference (it
+    # has the shortcut itself); the report measures how far each driver is from it
+    target: float | None = None
 
 
 @dataclass(frozen=True)
@@ -700,6 +703,7 @@ POST_CRASH_RULE = Rule(
     ),
     statement="it drives on after the collision",
     threshold=f"headline > {POST_CRASH_M:g} m",
+    target=0.0,  # the expert drives on after a crash too: it has no rule for one
 )
 
 

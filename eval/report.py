@@ -160,17 +160,19 @@ def _mean_gap(values: list[float], reference: float) -> float:
 def probe_overview(results: dict[str, dict[str, Any]]) -> list[str]:
     """One row per probe over every driver of each role (several IL seeds, their RL models):
     the mean headline with its range (max - min), whether the probe is open (the IL mean
-    differs from the expert's by more than the IL range) and whether RL comes closer to the
-    expert (mean |RL - expert| below mean |IL - expert| by more than the IL range)."""
-    head = "| probe | insight | expert | " + " | ".join(
-        f"{label} mean (range)" for _, label in OVERVIEW_ROLES
-    )
+    differs from the reference by more than the IL range) and whether RL comes closer to the
+    reference (mean |RL - reference| below mean |IL - reference| by more than the IL range).
+    The reference is the expert's headline, or the rule's ``target`` where the expert has the
+    shortcut itself."""
+    labels = " | ".join(f"{label} mean (range)" for _, label in OVERVIEW_ROLES)
     lines = [
-        head + " | open | RL closer to the expert | RL closer, map at identity |",
+        f"| probe | insight | reference | {labels} | open | RL closer to the reference "
+        "| RL closer, map at identity |",
         "| --- " * (3 + len(OVERVIEW_ROLES) + 3) + "|",
     ]
     for name, probe in results.items():
-        expert = probe["headline"].get("expert")
+        target = PROBES[name].rule.target
+        reference = target if target is not None else probe["headline"].get("expert")
         by_role: dict[str, list[float]] = {}
         for spec, value in probe["headline"].items():
             if value is not None:
@@ -181,14 +183,19 @@ def probe_overview(results: dict[str, dict[str, Any]]) -> list[str]:
             cells.append(f"{_fmt(sum(v) / len(v))} ({_fmt(max(v) - min(v))})" if v else "-")
         il = by_role.get("bc", [])
         flags = ["-", "-", "-"]
-        if il and expert is not None:
+        if il and reference is not None:
             spread = max(il) - min(il)
-            flags[0] = "yes" if abs(sum(il) / len(il) - expert) > spread else "no"
+            flags[0] = "yes" if abs(sum(il) / len(il) - reference) > spread else "no"
             for k, role in enumerate(("ppo", "ppo-nomap"), start=1):
                 if by_role.get(role):
-                    nearer = _mean_gap(by_role[role], expert) < _mean_gap(il, expert) - spread
+                    nearer = _mean_gap(by_role[role], reference) < _mean_gap(il, reference) - spread
                     flags[k] = "yes" if nearer else "no"
-        lines.append(f"| {name} | {probe['insight']} | {_fmt(expert)} | " + " | ".join(cells + flags) + " |")
+        source = "target" if target is not None else "expert"
+        lines.append(
+            f"| {name} | {probe['insight']} | {_fmt(reference)} ({source}) | "
+            + " | ".join(cells + flags)
+            + " |"
+        )
     return lines
 
 

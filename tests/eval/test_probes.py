@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from plantrl.eval.probes import PROBES, box_gap, path_y_at, run_probe
-from plantrl.eval.report import verdict
+from plantrl.eval.report import probe_overview, verdict
 
 
 def test_geometry_helpers() -> None:
@@ -87,3 +87,21 @@ def test_closed_loop_probes_picture_a_decision_of_the_first_seed(
     run_probe("fence", [f"bc:{tiny_plant_run}"], tmp_path, seeds=1)
     frames = list((tmp_path / "fence" / "frames").glob("*.png"))
     assert len(frames) == 1 and frames[0].stat().st_size > 5000
+
+
+def test_the_overview_marks_open_probes_and_rl_closer_to_the_reference() -> None:
+    rotation = {
+        "probe": "ego_rotation",
+        "insight": 4,
+        "headline": {"expert": 0.0, "bc:a": 4.0, "bc:b": 3.0, "ppo:a": 1.0, "ppo-nomap:a": 3.5},
+    }
+    crash = {"probe": "post_crash", "insight": 7, "headline": {"expert": 120.0, "bc:a": 90.0, "ppo:a": 100.0}}
+    rows = probe_overview({"ego_rotation": rotation, "post_crash": crash})
+    cells = [[c.strip() for c in row.strip("|").split("|")] for row in rows[2:]]
+    # IL mean 3.5, range 1.0: open (|3.5 - 0| > 1); RL |1 - 0| < 3.5 - 1: closer; the
+    # identity map's 3.5 is not
+    assert cells[0][2] == "0.00 (expert)" and cells[0][3] == "3.50 (1.00)"
+    assert cells[0][-3:] == ["yes", "yes", "no"]
+    # the expert drives on after a crash: the reference is the rule's target, 0 m, and RL's
+    # 100 m is farther from it than IL's 90 m
+    assert cells[1][2] == "0.00 (target)" and cells[1][-3:] == ["yes", "no", "-"]
