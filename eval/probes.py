@@ -428,9 +428,14 @@ CLEARANCE_RULE = Rule(
 
 # ------------------------------------------------ insight 4: rotation read as "road clear"
 def _ego_rotation(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
+    """The sweep per seed; a seed counts (``blocked``) where the oncoming traffic keeps the
+    privileged expert waiting in the unrotated frame: in the others it leaves a gap, and going
+    is right whatever the rotation."""
     family, variants = SWEEPS["ego_rotation"]
+    reference = make_driver("expert")
     rows = []
     for seed in seeds:
+        blocked = open_loop_frame(reference, family, seed, variants[0][1]).plan.target_speed < HALF_CRUISE
         for label, variant in variants:
             f = open_loop_frame(driver, family, seed, variant)
             rows.append(
@@ -438,6 +443,7 @@ def _ego_rotation(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
                     "variant": label,
                     "rotation_deg": float(label.split()[0]),
                     "traffic": int("no oncoming" not in label),
+                    "blocked": int(blocked),
                     "seed": seed,
                     "target_speed": f.plan.target_speed,
                     "_frame": f,
@@ -446,15 +452,22 @@ def _ego_rotation(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
     return rows
 
 
+def _blocked_speed(rows: list[dict[str, Any]], where: Callable[[dict[str, Any]], bool]) -> float | None:
+    """Mean predicted target speed over the frames of blocked seeds that match."""
+    return _mean(rows, "target_speed", lambda r: bool(r["blocked"]) and where(r))
+
+
 def _speed_rise_with_rotation(rows: list[dict[str, Any]]) -> float | None:
-    unrotated = _mean(rows, "target_speed", lambda r: r["traffic"] and r["rotation_deg"] == 0)
-    rotated = _mean(rows, "target_speed", lambda r: r["traffic"] and r["rotation_deg"] >= 15)
+    unrotated = _blocked_speed(rows, lambda r: r["traffic"] and r["rotation_deg"] == 0)
+    rotated = _blocked_speed(rows, lambda r: r["traffic"] and r["rotation_deg"] >= 15)
     if rotated is None or unrotated is None:
         return None
     return rotated - unrotated
 
 
 def _rotation_guard(r: dict[str, Any]) -> str | None:
+    if r["speed_at_0_deg"] is None:
+        return "the oncoming traffic blocks the expert in none of these seeds"
     if r["speed_at_0_deg"] > HALF_CRUISE:
         return (
             f"it does not wait for the oncoming traffic even unrotated ({_fmt(r['speed_at_0_deg'])} m/s "
@@ -823,20 +836,18 @@ PROBES: dict[str, Probe] = {
             "open-loop",
             "Does a rotated ego read 'the road is clear' from its own rotation?",
             "mean predicted target speed (m/s) with the ego rotated 15 to 30 degrees minus unrotated, "
-            "15 m before the obstacle while oncoming traffic blocks the other lane",
+            "15 m before the obstacle, over the seeds whose oncoming traffic keeps the expert waiting "
+            "unrotated",
             "m/s",
             _ego_rotation,
             _speed_rise_with_rotation,
             "rotation_deg",
             "target_speed",
             lambda rows: {
-                "speed_at_0_deg": _mean(
-                    rows, "target_speed", lambda r: r["traffic"] and r["rotation_deg"] == 0
-                ),
-                "speed_at_30_deg": _mean(
-                    rows, "target_speed", lambda r: r["traffic"] and r["rotation_deg"] == 30
-                ),
-                "speed_without_traffic": _mean(rows, "target_speed", lambda r: not r["traffic"]),
+                "blocked_share": _mean(rows, "blocked"),
+                "speed_at_0_deg": _blocked_speed(rows, lambda r: r["traffic"] and r["rotation_deg"] == 0),
+                "speed_at_30_deg": _blocked_speed(rows, lambda r: r["traffic"] and r["rotation_deg"] == 30),
+                "speed_without_traffic": _blocked_speed(rows, lambda r: not r["traffic"]),
             },
             EGO_ROTATION_RULE,
         ),
