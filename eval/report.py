@@ -137,17 +137,17 @@ def verdict(probe: dict[str, Any]) -> str:
             ("absent", "absent"): "Fine-tuning kept it absent.",
         }.get((il_state, rl_state))
         if change is None:  # one of the two is inconclusive
-            rl_says = {"shortcut": "shows it", "absent": "does not show it"}.get(
-                rl_state, f"is inconclusive ({rl_why})"
-            )
-            change = f"The RL policy {rl_says}."
+            change = f"The RL policy {_shows(rl_state, rl_why)}."
         parts.append(change)
     nomap = reading_of(probe, by_role["ppo-nomap"]) if "ppo-nomap" in by_role else None
     if nomap is not None:
-        state, why = judge(spec, nomap, expert)
-        says = {"shortcut": "shows it", "absent": "does not show it"}.get(state, f"is inconclusive ({why})")
+        says = _shows(*judge(spec, nomap, expert))
         parts.append(f"With its crash map at identity ({_fmt(nomap['headline'])}) the RL policy {says}.")
     return " ".join(parts)
+
+
+def _shows(state: str, why: str) -> str:
+    return {"shortcut": "shows it", "absent": "does not show it"}.get(state, f"is inconclusive ({why})")
 
 
 OVERVIEW_ROLES = (("bc", "IL"), ("ppo", "RL"), ("ppo-nomap", "RL, crash map at identity"))
