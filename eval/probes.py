@@ -211,7 +211,7 @@ class Rule:
 class Probe:
     name: str
     insight: int
-    mode: str  # "open-loop" or "closed-loop"
+    mode: str  # "open-loop", "closed-loop" or both
     question: str
     headline: str  # the headline's definition
     unit: str
