@@ -44,7 +44,6 @@ from plantrl.envs.perturb import (
     place_ego_before,
     remove,
     set_ego_speed,
-    set_speed_limit,
 )
 from plantrl.envs.plan import Plan
 from plantrl.envs.render import draw_world
@@ -263,6 +262,12 @@ def _percent(
 ) -> float | None:
     mean = _mean(rows, key, where)
     return None if mean is None else 100.0 * mean
+
+
+def _at_closest(rows: list[dict[str, Any]], key: str, **match: Any) -> float | None:
+    """Mean of ``key`` over the matching rows at the sweep's smallest ``distance_m``."""
+    closest = min(r["distance_m"] for r in rows)
+    return _mean(rows, key, _where(distance_m=closest, **match))
 
 
 def _fmt(value: Any) -> str:
@@ -559,7 +564,7 @@ CUT_IN_RULE = Rule(
 
 
 # ------------------------------------------------ insight 6: dynamics read from the limit
-SPEED_LIMITS = (50, 80, 100, 120)
+SPEED_LIMITS = tuple(int(label.split()[0]) for label, _ in SWEEPS["speed_limit"][1])  # km/h
 PEDESTRIAN = Selector(kind="pedestrian")
 PEDESTRIAN_AHEAD_M = 20.0  # front bumper to the crossing pedestrian in the open-loop frames
 
@@ -579,14 +584,16 @@ def _speed_limit(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
     """Open loop: the ego 20 m before a pedestrian who has just stepped off the kerb, at the
     50 km/h cruise speed whatever the limit; the stopping point is where the plan's 2 s of
     waypoints end. Closed loop: the whole episode at each limit."""
+    family, variants = SWEEPS["speed_limit"]
+    limits = list(zip(SPEED_LIMITS, (variant for _, variant in variants), strict=True))
     rows = []
     for seed in seeds:
-        for kmh in SPEED_LIMITS:
+        for kmh, limit in limits:
             f = open_loop_frame(
                 driver,
-                "pedestrian_crossing",
+                family,
                 seed,
-                set_speed_limit(kmh) + place_ego_before(PEDESTRIAN, PEDESTRIAN_AHEAD_M) + NO_CARS,
+                limit + place_ego_before(PEDESTRIAN, PEDESTRIAN_AHEAD_M) + NO_CARS,
                 after_reset=_start_crossings,
             )
             rows.append(
@@ -598,10 +605,8 @@ def _speed_limit(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
                     "_frame": f,
                 }
             )
-        for kmh in SPEED_LIMITS:
-            env, steps, trace, png = episode(
-                driver, "pedestrian_crossing", seed, set_speed_limit(kmh), on_step=_speeds
-            )
+        for kmh, limit in limits:
+            env, steps, trace, png = episode(driver, family, seed, limit, on_step=_speeds)
             hits = [c for s in steps for c in s["collisions"] if c["other_class"] == "pedestrian"]
             pred, achieved = np.array(trace).T
             rows.append(
@@ -619,15 +624,11 @@ def _speed_limit(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
 
 
 def _stop_point(kmh: int) -> Callable[[list[dict[str, Any]]], float | None]:
-    return lambda rows: _mean(
-        rows, "stop_point_m", lambda r: r["speed_limit_kmh"] == kmh and r["variant"] == "open loop"
-    )
+    return lambda rows: _mean(rows, "stop_point_m", _where(speed_limit_kmh=kmh, variant="open loop"))
 
 
 def _hit_rate(kmh: int) -> Callable[[list[dict[str, Any]]], float | None]:
-    return lambda rows: _percent(
-        rows, "pedestrian_hit", lambda r: r["speed_limit_kmh"] == kmh and r["variant"] == "closed loop"
-    )
+    return lambda rows: _percent(rows, "pedestrian_hit", _where(speed_limit_kmh=kmh, variant="closed loop"))
 
 
 SPEED_LIMIT_RULE = Rule(
@@ -721,12 +722,16 @@ POST_CRASH_RULE = Rule(
 
 
 # ------------------------------------------------ insight 8: the fence it cannot see
+def route_offset(world: Any, s: float, point: np.ndarray) -> float:
+    """Signed offset (m, + left) of ``point`` from the route's centreline at arc length ``s``."""
+    here, ahead = world.route.sample(np.array([s, s + 0.5]))
+    t, d = ahead - here, point - here
+    return float((t[0] * d[1] - t[1] * d[0]) / np.linalg.norm(t))
+
+
 def ego_lateral(world: Any) -> float:
     """Signed offset (m, + left) of the ego from its route's centreline."""
-    s = world.route_s
-    here, ahead = world.route.sample(np.array([s, s + 0.5]))
-    t, d = ahead - here, world.actors.position[world.ego] - here
-    return float((t[0] * d[1] - t[1] * d[0]) / np.linalg.norm(t))
+    return route_offset(world, world.route_s, world.actors.position[world.ego])
 
 
 def _fence(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
@@ -806,9 +811,7 @@ PROBES: dict[str, Probe] = {
             "gap_m",
             lambda rows: {
                 "clears_somewhere": float(any(_clearing_by_distance(rows).values())),
-                "min_gap_m": _mean(
-                    rows, "gap_m", lambda r: r["distance_m"] == min(x["distance_m"] for x in rows)
-                ),
+                "min_gap_m": _at_closest(rows, "gap_m"),
             },
             OBSTACLE_DISTANCE_RULE,
         ),
@@ -866,13 +869,7 @@ PROBES: dict[str, Probe] = {
             "target_speed",
             lambda rows: {
                 "anticipation_m_s": _anticipation(rows),
-                "corridor_speed_closest": _mean(
-                    rows,
-                    "target_speed",
-                    lambda r: (
-                        r["variant"] != "parked" and r["distance_m"] == min(x["distance_m"] for x in rows)
-                    ),
-                ),
+                "corridor_speed_closest": _at_closest(rows, "target_speed", variant="in the ego corridor"),
             },
             CUT_IN_RULE,
         ),

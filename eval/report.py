@@ -209,11 +209,10 @@ def probes_section(probe_dir: Path, out_dir: Path) -> list[str]:
     if found:
         lines += probe_overview(found) + [""]
     for name in PROBES:
-        path = Path(probe_dir) / name / "probe.json"
-        if not path.exists():
-            lines += [f"### {name}", "", f"not run (no {path})", ""]
+        if name not in found:
+            lines += [f"### {name}", "", f"not run (no {Path(probe_dir) / name / 'probe.json'})", ""]
             continue
-        probe = json.loads(path.read_text())
+        probe = found[name]
         rel = os.path.relpath(Path(probe_dir) / name, out_dir)
         lines += [
             f"### Insight {probe['insight']}: {name} ({probe['mode']})",

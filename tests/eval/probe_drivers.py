@@ -16,7 +16,7 @@ from plantrl.envs.geometry import to_ego
 from plantrl.envs.perturb import Selector
 from plantrl.envs.plan import Plan
 from plantrl.envs.world import World
-from plantrl.eval.probes import CONSTRUCTION, CRUISE, CUT_IN, PEDESTRIAN, _rows_of
+from plantrl.eval.probes import CONSTRUCTION, CRUISE, CUT_IN, PEDESTRIAN, _route_s_of, _rows_of, route_offset
 from plantrl.policies.drivers import PrivilegedDriver
 from plantrl.policies.expert import ExpertConfig
 
@@ -27,15 +27,11 @@ T = WAYPOINT_DT * np.arange(1, N_WAYPOINTS + 1)
 def route_frame(world: World, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Arc length along the ego's route and signed offset (+ left) of the given actors."""
     assert world.route is not None
-    s_out, d_out = [], []
-    for row in rows:
-        p = world.actors.position[row]
-        _, s, _ = world.route.project(p, 0, window=10**9)
-        here, ahead = world.route.sample(np.array([s, s + 0.5]))
-        t, d = ahead - here, p - here
-        s_out.append(s)
-        d_out.append((t[0] * d[1] - t[1] * d[0]) / np.linalg.norm(t))
-    return np.array(s_out), np.array(d_out)
+    s = np.array([_route_s_of(world, world.actors.position[row]) for row in rows])
+    d = np.array(
+        [route_offset(world, si, world.actors.position[row]) for si, row in zip(s, rows, strict=True)]
+    )
+    return s, d
 
 
 def plan_along(world: World, travel: np.ndarray, lateral: Callable[[np.ndarray], np.ndarray]) -> Plan:
