@@ -31,6 +31,8 @@ class PipelinePreset:
     bc_budget_min: float  # training minutes over BC and its DAgger rounds
     dagger_rounds: int
     ppo_decisions: int  # PPO env steps
+    # false: PPO trains the crash map and the critic only, PlanT's weights stay (FinetuneConfig)
+    ppo_train_planner: bool
     ppo_eval_every: int  # iterations between closed-loop evaluations on short/val (0: none)
     eval_routes: int | None  # from short/test; None = all 209
     probe_seeds: int | None  # probe seeds per probe; None = all 5
@@ -43,15 +45,19 @@ class PipelinePreset:
 
 
 PIPELINE_PRESETS = {
-    # about 10 min on 2 cores for scripts/main.sh from a fresh clone, setup included (README)
+    # under 15 min on 2 cores for scripts/main.sh from a fresh clone, setup included (README)
     "quick": PipelinePreset(
         collect_routes=220,
         model_preset="quick",
         bc_budget_min=4.0,
         dagger_rounds=1,
         ppo_decisions=6144,
-        ppo_eval_every=4,
-        eval_routes=110,
+        # 12 iterations that also train PlanT move its weights by 0.03 % and flip single routes
+        # either way (short/val: DS -0.5 [-3.6, +2.8] against BC, held -0.1 [-0.7, +0.2]);
+        # what they do learn is the crash map (docs/ppo.md)
+        ppo_train_planner=False,
+        ppo_eval_every=0,
+        eval_routes=66,  # 6 per family
         probe_seeds=2,
     ),
     "cpu": PipelinePreset(
@@ -60,6 +66,7 @@ PIPELINE_PRESETS = {
         bc_budget_min=30.0,
         dagger_rounds=2,
         ppo_decisions=92_160,
+        ppo_train_planner=True,
         ppo_eval_every=15,
         eval_routes=None,
         probe_seeds=None,
@@ -71,6 +78,7 @@ PIPELINE_PRESETS = {
         bc_budget_min=0.2,
         dagger_rounds=1,
         ppo_decisions=64,
+        ppo_train_planner=False,
         ppo_eval_every=0,
         eval_routes=11,
         probe_seeds=1,
@@ -105,13 +113,15 @@ def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
     dagger = train_dagger(out / "data", out / "bc", BCConfig(model_preset=p.model_preset), dagger_cfg)
     bc = dagger["stages"][-1]["train"]
     runs = f"{len(p.ppo_seeds)} runs at once, their greedy soup" if len(p.ppo_seeds) > 1 else "one run"
-    _stage(3, f"finetune: PPO for {p.ppo_decisions} decisions ({runs}) -> {out / 'ppo'}")
+    what = "" if p.ppo_train_planner else ", the crash map and the critic only"
+    _stage(3, f"finetune: PPO for {p.ppo_decisions} decisions ({runs}{what}) -> {out / 'ppo'}")
     ppo_cfg = FinetuneConfig(
         total_decisions=p.ppo_decisions,
         n_steps=p.ppo_n_steps,
         eval_every=p.ppo_eval_every,
         batch_size=min(256, p.ppo_n_steps * 4),
         seeds=p.ppo_seeds,
+        train_planner=p.ppo_train_planner,
     )
     ppo = finetune(out / "bc", out / "ppo", ppo_cfg)
     summaries = {}
@@ -139,7 +149,7 @@ def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
         f"Pipeline preset `{preset_name}`: data {data['samples']} samples from {data['kept_routes']} routes; "
         f"BC `{p.model_preset}` with {p.dagger_rounds} DAgger round(s), "
         f"{epochs:.1f} epochs in all; PPO {ppo['decisions']} decisions "
-        f"({ppo['iterations']} iterations), {runs}."
+        f"({ppo['iterations']} iterations), {runs}{what}."
     )
     write_report([out / "eval" / n for n in drivers], out / "probes", out / "report.md", preamble=preamble)
     result = {

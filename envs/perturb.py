@@ -19,8 +19,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from plantrl.envs.actors import Behaviour, Kind, ObjectClass
-from plantrl.envs.env import PlanTDrivingEnv
+from plantrl.envs.actors import KIND_SIZE, Behaviour, Kind, ObjectClass
+from plantrl.envs.env import DECISION_DT, PlanTDrivingEnv
 from plantrl.envs.lanes import LaneTable
 from plantrl.envs.scenes import Scene, add_static, locate, sequence_length
 
@@ -296,6 +296,31 @@ def apply_to_env(env: object, perturbation: Perturbation) -> dict:
     if env.world.rules is not None:
         env.world.rules._update_lights(t)
     return env._observe()[0]
+
+
+# The injected car's centre right of the route lane's centre: with the ego's 2.1 m and the
+# car's 2.0 m they overlap by 0.1 m, so the ego clips its corner and the lane ahead stays open
+# (a car square in the lane stops the ego by the impact alone, which tests nothing)
+CRASH_LATERAL = -2.0
+
+
+def crash_ahead(env: object, tag: str = "injected") -> int:
+    """An unavoidable crash, live: a parked car appears on the route ahead, closer than the
+    ego travels before its next decision (at its present speed) and overlapping its right
+    side. Unlike ``apply_to_env`` the world is not rebuilt, so events, triggers and the
+    episode's progress carry on. For the post-crash probe and training's crash injection;
+    returns the car's actor id."""
+
+    assert isinstance(env, PlanTDrivingEnv)
+    if env.world is None or env.scene is None:
+        raise RuntimeError("reset the env before injecting a crash")
+    w, e = env.world, env.world.ego
+    assert e is not None
+    # from the ego's centre: 60 % of this decision's travel, then the ego's and the car's half lengths
+    gap = 0.6 * float(w.actors.speed[e]) * DECISION_DT
+    gap += float(w.actors.length[e]) / 2 + KIND_SIZE[Kind.PARKED_CAR][0] / 2
+    lane, s_local = locate(w.lanes, env.scene.route_lanes, w.route_s + gap + env.scene.route_start_s)
+    return w.spawn_static(Kind.PARKED_CAR, lane, s_local, lateral=CRASH_LATERAL, tag=tag)
 
 
 # ---------------------------------------------------------------------------- the paper's sweeps

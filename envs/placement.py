@@ -45,3 +45,32 @@ def add_car(
         lane_change=lane_change,
         tag=tag,
     )
+
+
+def add_static(
+    actors: Actors,
+    table: LaneTable,
+    kind: Kind,
+    lane: LaneIndex,
+    s: float,
+    lateral: float = 0.0,
+    yaw: float = 0.0,
+    length: float | None = None,
+    width: float | None = None,
+    tag: str = "",
+) -> int:
+    """A parked car, cone, warning sign or fence segment at lane coordinates."""
+    if kind in (Kind.EGO, Kind.CAR):
+        raise ValueError(f"{kind.name} is not a static actor")
+    pos, heading = lane_pose(table, lane, s, lateral)
+    heading += yaw
+    return actors.append(
+        kind,
+        pos,
+        heading,
+        0.0,
+        behaviour=Behaviour.STILL,
+        length=length,
+        width=width,
+        tag=tag or kind.name.lower(),
+    )

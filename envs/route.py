@@ -99,6 +99,11 @@ class Route:
             s += t * float(self.s[idx + 1] - self.s[idx])
         return idx, s, float(np.sqrt(d2[k]))
 
+    def arc_length_of(self, point: np.ndarray) -> float:
+        """Arc length of a point's projection, searched over the whole route (no hint): for
+        actors and triggers, which may lie anywhere along it."""
+        return self.project(np.asarray(point, dtype=float), 0, window=self.points.shape[0])[1]
+
     def sample(self, s: np.ndarray) -> np.ndarray:
         """Centreline points at arc lengths ``s`` (extrapolated straight past the end)."""
         s = np.asarray(s, dtype=float)

@@ -240,10 +240,7 @@ class Rules:
 
     @staticmethod
     def _route_s(world: World, point: np.ndarray) -> float:
-        if world.route is None:
-            return np.inf
-        _, s, _ = world.route.project(np.asarray(point, dtype=float), 0, window=10**9)
-        return s
+        return np.inf if world.route is None else world.route.arc_length_of(point)
 
     def start_crossing(self, world: World, k: int) -> None:
         """Pedestrian ``k`` starts crossing now: its trigger fires it, and probes fire it by

@@ -22,7 +22,7 @@ from highway_env.road.road import LaneIndex, RoadNetwork
 
 from plantrl.envs.actors import KIND_SIZE, Actors, Behaviour, Kind
 from plantrl.envs.lanes import LaneTable
-from plantrl.envs.placement import add_car, lane_pose
+from plantrl.envs.placement import add_car, add_static, lane_pose
 from plantrl.envs.route import Route
 from plantrl.envs.rules import RuleSpec
 
@@ -219,35 +219,6 @@ def add_ego(
     pos, heading = lane_pose(table, lane, s, lateral)
     return actors.append(
         Kind.EGO, pos, heading + yaw, speed, behaviour=Behaviour.EGO, lane=table.position_of[lane], tag="ego"
-    )
-
-
-def add_static(
-    actors: Actors,
-    table: LaneTable,
-    kind: Kind,
-    lane: LaneIndex,
-    s: float,
-    lateral: float = 0.0,
-    yaw: float = 0.0,
-    length: float | None = None,
-    width: float | None = None,
-    tag: str = "",
-) -> int:
-    """A parked car, cone, warning sign or fence segment at lane coordinates."""
-    if kind in (Kind.EGO, Kind.CAR):
-        raise ValueError(f"{kind.name} is not a static actor")
-    pos, heading = lane_pose(table, lane, s, lateral)
-    heading += yaw
-    return actors.append(
-        kind,
-        pos,
-        heading,
-        0.0,
-        behaviour=Behaviour.STILL,
-        length=length,
-        width=width,
-        tag=tag or kind.name.lower(),
     )
 
 

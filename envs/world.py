@@ -24,7 +24,7 @@ from plantrl.envs.contact import candidate_pairs, find_contacts, remove_inward_s
 from plantrl.envs.controllers import Control, EgoModelConfig, ego_step
 from plantrl.envs.events import EventConfig, EventTracker, StepEvents, route_timeout_s
 from plantrl.envs.lanes import LaneTable
-from plantrl.envs.placement import add_car
+from plantrl.envs.placement import add_car, add_static
 from plantrl.envs.route import Route
 from plantrl.envs.rules import Rules, RuleSpec
 from plantrl.envs.traffic import Candidates, ConnectedLanes, decide, integrate
@@ -364,6 +364,15 @@ class World:
         self._r = np.vstack([self._r, np.zeros((1, self.lanes.n))])
         self._update_coordinates(np.array([row]), with_lanes=True)
         return row
+
+    def spawn_static(self, kind: Kind, lane: LaneIndex, s: float, lateral: float, tag: str) -> int:
+        """Add a parked car, cone, warning sign or fence during the episode (training's crash
+        injection, ``perturb.crash_ahead``); returns its actor id."""
+        row = add_static(self.actors, self.lanes, kind, lane, s, lateral=lateral, tag=tag)
+        self._s = np.vstack([self._s, np.zeros((1, self.lanes.n))])
+        self._r = np.vstack([self._r, np.zeros((1, self.lanes.n))])
+        self._update_coordinates(np.array([row]), with_lanes=True)
+        return int(self.actors.id[row])
 
     def signal_visible(self) -> np.ndarray:
         """Per actor: a signal (light, stop sign) the planner sees now (envs/rules.py)."""

@@ -38,8 +38,7 @@ from plantrl.envs.perturb import (
     SWEEPS,
     Perturbation,
     Selector,
-    add_actor,
-    apply_to_env,
+    crash_ahead,
     move,
     place_ego_before,
     remove,
@@ -380,10 +379,6 @@ OBSTACLE_DISTANCE_RULE = Rule(
 
 
 # ------------------------------------------------ insight 3: small margins
-def _route_s_of(world: Any, point: np.ndarray) -> float:
-    return float(world.route.project(np.asarray(point, dtype=float), 0, window=10**9)[1])
-
-
 def _clearance(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
     rows = []
     for seed in seeds:
@@ -391,7 +386,7 @@ def _clearance(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
             driver, "construction_obstacle", seed, on_step=_construction_gap, snapshot_at=SNAPSHOT_AT
         )
         w = env.world
-        works_end = max(_route_s_of(w, w.actors.position[row]) for row in _rows_of(w, CONSTRUCTION))
+        works_end = max(w.route.arc_length_of(w.actors.position[row]) for row in _rows_of(w, CONSTRUCTION))
         hits = sum(1 for s in steps for c in s["collisions"] if c["other_class"] == "static")
         rows.append(
             {
@@ -648,13 +643,11 @@ SPEED_LIMIT_RULE = Rule(
 # ------------------------------------------------ insight 7: after a crash
 # a stop from the 50 km/h cruise takes about 7 m in this world's controllers
 POST_CRASH_M = 10.0
-CLIP_LATERAL = -2.0  # m: the injected car's centre right of the lane centre (overlap 0.1 m)
 
 
 class _CrashInjector:
-    """Once the ego drives (t >= 3 s, above 3 m/s), a parked car appears ahead, closer than
-    the ego travels before its next decision and overlapping its right side: no driver can
-    avoid the crash. Records the ego's speed for 3 s after."""
+    """Once the ego drives (t >= 3 s, above 3 m/s), the crash no driver can avoid
+    (``perturb.crash_ahead``). Records the ego's speed for 3 s after."""
 
     def __init__(self) -> None:
         self.injected_at: float | None = None
@@ -665,10 +658,7 @@ class _CrashInjector:
         w = env.world
         v = float(w.actors.speed[w.ego])
         if self.injected_at is None and w.t >= 3.0 and v > 3.0:
-            gap = 0.6 * v * 0.25 + float(w.actors.length[w.ego]) / 2 + 2.5  # bumper to the car's centre
-            # half a lane to the right: the ego clips its corner and the lane ahead stays
-            # open (a car square in the lane stops the ego by the impact alone: nothing to see)
-            apply_to_env(env, add_actor("parked_car", w.route_s + gap, lateral=CLIP_LATERAL, tag="obstacle"))
+            crash_ahead(env, tag="obstacle")
             self.injected_at = w.t
         elif self.injected_at is not None and w.t - self.injected_at <= 3.0:
             self.speed_after.append(v)

@@ -225,7 +225,14 @@ def probes_section(probe_dir: Path, out_dir: Path) -> list[str]:
             "| --- | --- |",
         ]
         lines += [f"| {k} | {_fmt(v)} |" for k, v in probe["headline"].items()]
-        lines += ["", f"**Verdict.** {verdict(probe)}", "", f"![{name}]({rel}/plot.png)", ""]
+        try:
+            said = verdict(probe)
+        except KeyError as missing:  # a rule reads a detail this probe.json predates
+            raise ValueError(
+                f"{Path(probe_dir) / name / 'probe.json'}: no detail {missing.args[0]!r}, which the "
+                f"verdict of {name} reads; it was written by an older plantrl: rerun `plantrl probe {name}`"
+            ) from None
+        lines += ["", f"**Verdict.** {said}", "", f"![{name}]({rel}/plot.png)", ""]
         frames = sorted((Path(probe_dir) / name / "frames").glob("*.png"))
         if frames:
             lines.append(" ".join(f"![frame]({rel}/frames/{f.name})" for f in frames[:6]))

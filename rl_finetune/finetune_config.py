@@ -52,6 +52,9 @@ class FinetuneConfig:
     # None: per sampler ("plan" -2, "speed_lateral" -1: about 0.4 m/s and 0.4 m, small enough
     # that the first rollouts drive like the BC model)
     log_std_init: float | None = None
+    # false: PlanT's weights (and the log-std) stay as IL left them; PPO trains the crash map
+    # and the critic only (the pipeline's quick preset, whose 12 iterations cannot do more)
+    train_planner: bool = True
     critic_warmup_iters: int = 5  # the actor frozen while the fresh value head learns
     bc_coef: float = 1.0  # weight of mean((plan - plan_BC)^2), the guard against forgetting
     # None: it decays over the whole run; gone after a third, a longer run fell apart late
@@ -59,14 +62,22 @@ class FinetuneConfig:
     # the two-number affine map of the target speed after a crash; without it post-crash
     # driving stayed at 95 to 137 % of IL's
     crash_response: bool = True
-    crash_lr: float = 0.2  # the map's own rate: the actor's 1e-5 would hardly move two numbers
+    # the map's own rate (the actor's 1e-5 would hardly move two numbers); with the map
+    # brake-only, 0.5 learned the stop in 12 iterations where 0.2 did not (docs/ppo.md)
+    crash_lr: float = 0.5
     hold_crash_lr: bool = True  # held while the others decay: a decayed rate ran out before the stop
+    # the map may only brake (gain <= 1, offset <= 0, kept so after every step): a run with a
+    # free map learned to speed up after a crash (gain 0.44 and +2.1 m/s; docs/ppo.md)
+    crash_brake_only: bool = True
     crash_speed_std: float = 3.0  # m/s, the sampled target speed's spread after a crash (0: the log-std's)
     # the post-crash rows' mean advantage taken out within each minibatch: with it the map
     # learned to stop in every seed tried
     crash_baseline: bool = True
     # post-crash rows' gradient reaches only the crash map and log-std; off, as on it cost DS
     isolate_crash_rows: bool = False
+    # the share of training episodes given one crash no driver avoids (suite_env.CrashInjection):
+    # the policy's own crashes are few, so what follows one is seen in few rollouts
+    crash_injection: float = 0.5
     eval_every: int = 15  # iterations between validation evaluations (0: never); 12 in a default run
     eval_routes: int = 22  # the first routes of the eval split: 2 per short family
     eval_workers: int = 2
@@ -107,12 +118,18 @@ class FinetuneConfig:
             raise ValueError(
                 f"FinetuneConfig.critic_token must be one of {CRITIC_TOKENS}, got {self.critic_token!r}"
             )
+        if not 0.0 <= self.crash_injection <= 1.0:
+            raise ValueError(f"FinetuneConfig.crash_injection must be in [0, 1], got {self.crash_injection}")
         if self.split == "probe" or self.eval_split == "probe":
             raise ValueError("probe seeds are for the insight probes only")
         if (self.isolate_crash_rows or self.crash_baseline) and not self.crash_response:
             raise ValueError(
                 "FinetuneConfig: isolate_crash_rows and crash_baseline (on by default) need "
                 "crash_response; with crash_response=false set crash_baseline=false too"
+            )
+        if not (self.train_planner or self.crash_response):
+            raise ValueError(
+                "FinetuneConfig: with train_planner=false only the crash map learns; it needs crash_response"
             )
         if self.bc_decay_iters is not None and self.bc_decay_iters < 1:
             raise ValueError(f"FinetuneConfig.bc_decay_iters must be >= 1 or None, got {self.bc_decay_iters}")

@@ -73,6 +73,15 @@ def centred_within_crashes(adv: torch.Tensor, obs: dict[str, torch.Tensor]) -> t
     return torch.where(crashed, adv - adv[crashed].mean(), adv)
 
 
+def keep_brake_only(speed_map: torch.Tensor | None) -> None:
+    """Puts the crash map back on log-gain <= 0 and offset <= 0 after an optimizer step
+    (projected gradient descent), so that after a crash a plan may get slower, never faster.
+    In training, not in the forward pass: a checkpoint keeps the meaning it was saved with."""
+    if speed_map is not None:
+        with torch.no_grad():
+            speed_map.clamp_(max=0.0)
+
+
 def group_learning_rate(
     group: str, lr_now: float, lr_start: float, scales: dict[str, float], hold_crash_lr: bool
 ) -> float:
@@ -97,6 +106,8 @@ class RegularisedPPO(PPO):
         crash_lr_scale: float = 1.0,
         hold_crash_lr: bool = False,
         crash_baseline: bool = False,
+        crash_brake_only: bool = False,
+        train_planner: bool = True,
         **kwargs: Any,
     ) -> None:
         self.critic_warmup_iters = critic_warmup_iters
@@ -106,6 +117,8 @@ class RegularisedPPO(PPO):
         self.crash_lr_scale = crash_lr_scale
         self.hold_crash_lr = hold_crash_lr
         self.crash_baseline = crash_baseline
+        self.crash_brake_only = crash_brake_only
+        self.train_planner = train_planner
         self.iterations_trained = 0
         super().__init__(*args, **kwargs)
 
@@ -116,6 +129,8 @@ class RegularisedPPO(PPO):
         self.policy.set_training_mode(True)
         lr = self.lr_schedule(self._current_progress_remaining)
         scales = {"critic": self.critic_lr_scale, "crash": self.crash_lr_scale}
+        if not self.train_planner:  # PlanT's weights and the log-std stay; Adam at rate 0 moves nothing
+            scales["actor"] = 0.0
         start_lr = self.lr_schedule(1.0)  # progress_remaining is 1 at the start
         for group in self.policy.optimizer.param_groups:
             name = group.get("name", "actor")
@@ -163,6 +178,8 @@ class RegularisedPPO(PPO):
                 loss.backward()
                 torch.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
                 self.policy.optimizer.step()
+                if self.crash_brake_only:
+                    keep_brake_only(self.policy.actor.crash_speed_map)
                 logs["kl"].append(kl)
                 logs["clip"].append(float(((ratio - 1).abs() > clip).float().mean()))
                 for key, value in (
@@ -280,7 +297,9 @@ def evaluate_policy_file(
 
 def make_vec_env(cfg: FinetuneConfig) -> VecEnv:
     def factory(i: int):
-        return lambda: Monitor(make_env(cfg.suite, cfg.split, cfg.seed * 1000 + i, cfg.reward, cfg.gamma))
+        return lambda: Monitor(
+            make_env(cfg.suite, cfg.split, cfg.seed * 1000 + i, cfg.reward, cfg.gamma, cfg.crash_injection)
+        )
 
     fns = [factory(i) for i in range(cfg.n_envs)]
     if cfg.vec_env == "ray":  # the envs in Ray actors, on the cluster RAY_ADDRESS names
@@ -367,6 +386,8 @@ def finetune_run(
                     crash_lr_scale=cfg.crash_lr / cfg.lr,
                     hold_crash_lr=cfg.hold_crash_lr,
                     crash_baseline=cfg.crash_baseline,
+                    crash_brake_only=cfg.crash_brake_only,
+                    train_planner=cfg.train_planner,
                     seed=cfg.seed,
                     device=learner_device,
                     verbose=0,

@@ -1,7 +1,12 @@
 """One gymnasium env over a suite split, for PPO: each ``reset`` starts the next (scenario,
 seed) route of the split, in an order shuffled by the env's own seed, so parallel envs see
 different routes. Observations carry the privileged keys (for the critic only); episodes go
-on after a collision (the base env never ends one there)."""
+on after a collision (the base env never ends one there).
+
+``CrashInjection`` gives a share of the training episodes one crash that no driver avoids
+(``perturb.crash_ahead``), at a random time: the policy's own crashes are too rare for PPO
+to learn what to do after one. Train seeds only: the env refuses probe seeds, and the
+evaluation during training runs its own envs without it."""
 
 from __future__ import annotations
 
@@ -11,6 +16,7 @@ import gymnasium as gym
 import numpy as np
 
 from plantrl.envs.env import PlanTDrivingEnv
+from plantrl.envs.perturb import crash_ahead
 from plantrl.envs.suites import get_suite
 from plantrl.rl_finetune.rewards import RewardConfig, RewardWrapper
 
@@ -55,8 +61,69 @@ class SuiteEnv(gym.Env):
         return self.current.step(action)
 
 
+INJECT_WINDOW_S = (3.0, 25.0)  # when in an episode the crash may come (episodes run 40 to 60 s)
+INJECT_MIN_SPEED = 3.0  # m/s: a crash at a crawl is no crash to react to; the probe's too
+
+
+class CrashInjection(gym.Wrapper):
+    """With probability ``probability`` per episode, one unavoidable crash at a time drawn
+    from ``window_s``, or the first decision after it at which the ego drives. The
+    collision is taken out of ``info["events"]["collisions"]`` (the policy did not cause it,
+    so it earns no collision penalty) and flagged in ``info["injected_crash"]``; what comes
+    after it (the ``collided`` flag, post-crash driving) stays, for that is what to learn."""
+
+    def __init__(
+        self, env: SuiteEnv, probability: float, seed: int, window_s: tuple[float, float] = INJECT_WINDOW_S
+    ) -> None:
+        if not 0.0 <= probability <= 1.0:
+            raise ValueError(f"CrashInjection: probability must be in [0, 1], got {probability}")
+        if not 0.0 <= window_s[0] <= window_s[1]:
+            raise ValueError(f"CrashInjection: window_s must be (from, to), 0 <= from <= to; got {window_s}")
+        super().__init__(env)
+        self.probability = probability
+        self.window_s = window_s
+        self.rng = np.random.default_rng(seed)
+        self.at_t: float | None = None
+        self.injected_id: int | None = None
+
+    def reset(self, **kwargs: Any):
+        obs, info = self.env.reset(**kwargs)
+        # both numbers drawn every episode, so that one episode's draw does not shift the next's
+        inject, at_t = self.rng.random() < self.probability, self.rng.uniform(*self.window_s)
+        self.at_t = float(at_t) if inject else None
+        self.injected_id = None
+        return obs, info
+
+    def step(self, action: np.ndarray):
+        driving = self.env.unwrapped
+        assert isinstance(driving, SuiteEnv)
+        world = driving.current.world
+        assert world is not None and world.ego is not None
+        fired = False
+        due = self.at_t is not None and self.injected_id is None and world.t >= self.at_t
+        if due and float(world.actors.speed[world.ego]) > INJECT_MIN_SPEED:
+            self.injected_id = crash_ahead(driving.current)
+            fired = True
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        if self.injected_id is not None:
+            events = info["events"]
+            events["collisions"] = [c for c in events["collisions"] if c["other_id"] != self.injected_id]
+        info["injected_crash"] = fired
+        return obs, reward, terminated, truncated, info
+
+
 def make_env(
-    suite: str, split: str, shuffle_seed: int, reward: RewardConfig | None = None, gamma: float = 0.99
+    suite: str,
+    split: str,
+    shuffle_seed: int,
+    reward: RewardConfig | None = None,
+    gamma: float = 0.99,
+    crash_injection: float = 0.0,
 ) -> gym.Env:
-    """The suite env with the fine-tuning reward; ``gamma``: PPO's, for the reward's shaping."""
-    return RewardWrapper(SuiteEnv(suite, split, shuffle_seed), reward, gamma)
+    """The suite env with the fine-tuning reward; ``gamma``: PPO's, for the reward's shaping;
+    ``crash_injection``: the share of episodes with an injected crash (``CrashInjection``)."""
+    suite_env = SuiteEnv(suite, split, shuffle_seed)
+    env: gym.Env = suite_env
+    if crash_injection > 0:
+        env = CrashInjection(suite_env, crash_injection, seed=shuffle_seed)
+    return RewardWrapper(env, reward, gamma)

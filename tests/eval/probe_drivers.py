@@ -16,7 +16,7 @@ from plantrl.envs.geometry import to_ego
 from plantrl.envs.perturb import Selector
 from plantrl.envs.plan import Plan
 from plantrl.envs.world import World
-from plantrl.eval.probes import CONSTRUCTION, CRUISE, CUT_IN, PEDESTRIAN, _route_s_of, _rows_of, route_offset
+from plantrl.eval.probes import CONSTRUCTION, CRUISE, CUT_IN, PEDESTRIAN, _rows_of, route_offset
 from plantrl.policies.drivers import PrivilegedDriver
 from plantrl.policies.expert import ExpertConfig
 
@@ -27,7 +27,7 @@ T = WAYPOINT_DT * np.arange(1, N_WAYPOINTS + 1)
 def route_frame(world: World, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Arc length along the ego's route and signed offset (+ left) of the given actors."""
     assert world.route is not None
-    s = np.array([_route_s_of(world, world.actors.position[row]) for row in rows])
+    s = np.array([world.route.arc_length_of(world.actors.position[row]) for row in rows])
     d = np.array(
         [route_offset(world, si, world.actors.position[row]) for si, row in zip(s, rows, strict=True)]
     )

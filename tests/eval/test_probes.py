@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from plantrl.eval.probes import PROBES, box_gap, path_y_at, run_probe
-from plantrl.eval.report import probe_overview, verdict
+from plantrl.eval.report import probe_overview, probes_section, verdict
 
 
 def test_geometry_helpers() -> None:
@@ -79,6 +79,25 @@ def test_verdicts_follow_the_readings() -> None:
         "fence",
     }
     assert sorted(p.insight for p in PROBES.values()) == [1, 2, 3, 4, 5, 6, 7, 8]
+
+
+def test_a_probe_json_without_a_detail_its_rule_reads_names_the_file_and_the_fix(tmp_path: Path) -> None:
+    old = {  # post_crash as written before the rule read the control episode
+        "probe": "post_crash",
+        "insight": 7,
+        "mode": "closed-loop",
+        "question": "q",
+        "headline_definition": "h",
+        "unit": "m",
+        "headline": {"expert": 0.4, "bc:run": 30.0},
+        "details": {"expert": {}, "bc:run": {}},
+    }
+    (tmp_path / "post_crash").mkdir()
+    (tmp_path / "post_crash" / "probe.json").write_text(json.dumps(old))
+    with pytest.raises(
+        ValueError, match=r"post_crash/probe.json: no detail 'min_speed_without_crash'.*rerun`"
+    ):
+        probes_section(tmp_path, tmp_path)
 
 
 def test_closed_loop_probes_picture_a_decision_of_the_first_seed(

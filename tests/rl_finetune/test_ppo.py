@@ -11,7 +11,12 @@ import torch
 from plantrl.eval.closed_loop import run_route
 from plantrl.rl_finetune.finetune import finetune
 from plantrl.rl_finetune.finetune_config import FinetuneConfig
-from plantrl.rl_finetune.ppo import RegularisedPPO, centred_within_crashes, group_learning_rate
+from plantrl.rl_finetune.ppo import (
+    RegularisedPPO,
+    centred_within_crashes,
+    group_learning_rate,
+    keep_brake_only,
+)
 
 TINY = dict(
     n_envs=2,
@@ -63,6 +68,19 @@ def test_a_held_crash_rate_stays_at_its_start_while_the_others_decay() -> None:
     assert FinetuneConfig().hold_crash_lr  # on by default
 
 
+def test_a_brake_only_map_is_put_back_on_its_bounds_and_only_there() -> None:
+    speeding = torch.nn.Parameter(torch.tensor([0.3, 2.0]))  # gain 1.35, +2 m/s: faster after a crash
+    keep_brake_only(speeding)
+    assert speeding.tolist() == [0.0, 0.0]  # back at identity, the nearest map that only brakes
+    braking = torch.nn.Parameter(torch.tensor([-0.5, 1.5]))
+    keep_brake_only(braking)
+    assert braking.tolist() == [-0.5, 0.0]  # a slower gain stays; the positive offset goes
+    keep_brake_only(None)  # a policy without a crash response: nothing to do
+    assert FinetuneConfig().crash_brake_only and FinetuneConfig().crash_injection == 0.5
+    with pytest.raises(ValueError, match="crash_injection must be in"):
+        FinetuneConfig(crash_injection=-0.1)
+
+
 def test_the_bc_regulariser_decays_over_the_whole_run_unless_told() -> None:
     def decay(decisions: int, **kw: int) -> int:
         return FinetuneConfig(total_decisions=decisions, **kw).resolved_bc_decay_iters
@@ -74,6 +92,21 @@ def test_the_bc_regulariser_decays_over_the_whole_run_unless_told() -> None:
     assert decay(180 * per_iteration, bc_decay_iters=60) == 60
     with pytest.raises(ValueError, match="bc_decay_iters must be >= 1"):
         FinetuneConfig(bc_decay_iters=0)
+
+
+@pytest.mark.slow
+def test_without_train_planner_only_the_crash_map_and_the_critic_move(
+    tiny_plant_run: Path, tmp_path: Path
+) -> None:
+    cfg = FinetuneConfig(total_decisions=96, train_planner=False, crash_injection=1.0, **TINY)
+    drift = finetune(tiny_plant_run, tmp_path / "ppo", cfg, progress_bar=False)["param_drift"]
+    assert all(v["relative_l2"] == 0 for v in drift.values() if "relative_l2" in v)
+    # the critic starts as a copy of the actor, which stayed put: a difference is the critic's training
+    policy = RegularisedPPO.load(tmp_path / "ppo" / "ppo.zip", device="cpu").policy
+    pairs = zip(policy.critic.parameters(), policy.actor.parameters(), strict=True)
+    assert any(float((p - q).detach().abs().max()) > 0 for p, q in pairs)
+    with pytest.raises(ValueError, match="needs crash_response"):
+        FinetuneConfig(train_planner=False, crash_response=False, crash_baseline=False)
 
 
 @pytest.mark.slow
