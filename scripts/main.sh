@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
 # Set up, then run the main job: the end-to-end pipeline on its small default ("quick"):
 # expert data on 220 short/train routes -> PlanT BC and one DAgger round (4 min) -> PPO
-# fine-tuning (6144 decisions) -> closed-loop evaluation of the expert, the lane follower,
-# BC and PPO on 110 short/test routes -> the eight probes (2 seeds) -> the report.
+# (6144 decisions: the crash map and the critic) -> closed-loop evaluation of the expert, the
+# lane follower, BC and PPO on 66 short/test routes -> the eight probes (2 seeds) -> the report.
 # Results: out/pipeline/report.md and out/pipeline/eval/*/summary.json. Rerunning resumes
 # stage by stage. Time on 2 cores: see the README.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/setup.sh
+PLANTRL_EXTRAS="${PLANTRL_EXTRAS-}" bash scripts/setup.sh  # the main job needs no dev tools
 . .venv/bin/activate
 plantrl pipeline --preset quick --out out/pipeline

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Create .venv (if missing) and install plantrl with its dev tools into it (and the extras
-# named in PLANTRL_EXTRAS, e.g. PLANTRL_EXTRAS=dev,ray).
+# Create .venv (if missing) and install plantrl with its dev tools into it (or the extras
+# named in PLANTRL_EXTRAS, e.g. PLANTRL_EXTRAS=dev,ray; PLANTRL_EXTRAS= for none).
 # torch is installed first and pinned: 2.13.0 is a CPU build that pip takes from this
 # machine's disk; a bare "torch" requirement would pull a multi-GB CUDA build.
 set -euo pipefail
@@ -12,4 +12,5 @@ fi
 . .venv/bin/activate
 python -m pip install --quiet --upgrade pip
 python -m pip install --quiet "torch==2.13.0"
-python -m pip install --quiet -e ".[${PLANTRL_EXTRAS:-dev}]" --config-settings editable_mode=strict
+EXTRAS="${PLANTRL_EXTRAS-dev}"
+python -m pip install --quiet -e ".${EXTRAS:+[$EXTRAS]}" --config-settings editable_mode=strict
