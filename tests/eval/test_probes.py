@@ -95,7 +95,7 @@ def test_a_probe_json_without_a_detail_its_rule_reads_names_the_file_and_the_fix
     (tmp_path / "post_crash").mkdir()
     (tmp_path / "post_crash" / "probe.json").write_text(json.dumps(old))
     with pytest.raises(
-        ValueError, match=r"post_crash/probe.json: no detail 'min_speed_without_crash'.*rerun`"
+        ValueError, match=r"probe.json: no detail 'min_speed_without_crash'.*rerun `plantrl probe post_crash`"
     ):
         probes_section(tmp_path, tmp_path)
 
