@@ -302,6 +302,7 @@ def apply_to_env(env: object, perturbation: Perturbation) -> dict:
 # car's 2.0 m they overlap by 0.1 m, so the ego clips its corner and the lane ahead stays open
 # (a car square in the lane stops the ego by the impact alone, which tests nothing)
 CRASH_LATERAL = -2.0
+CRASH_MIN_SPEED = 3.0  # m/s: a crash at a crawl is no crash to react to (probe and training)
 
 
 def crash_ahead(env: object, tag: str = "injected") -> int:

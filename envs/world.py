@@ -349,6 +349,12 @@ class World:
             self._wreck(i)
             self._wreck(j)
 
+    def _added(self, row: int) -> None:
+        """Lane coordinates for a row appended during the episode."""
+        self._s = np.vstack([self._s, np.zeros((1, self.lanes.n))])
+        self._r = np.vstack([self._r, np.zeros((1, self.lanes.n))])
+        self._update_coordinates(np.array([row]), with_lanes=True)
+
     def spawn_car(self, lane: LaneIndex, s: float, speed: float) -> int:
         """Add an IDM car during the episode (traffic spawners); returns its row."""
         row = add_car(
@@ -360,18 +366,14 @@ class World:
             target_speed=speed,
             delta=float(self.rng.uniform(3.5, 4.5)),
         )
-        self._s = np.vstack([self._s, np.zeros((1, self.lanes.n))])
-        self._r = np.vstack([self._r, np.zeros((1, self.lanes.n))])
-        self._update_coordinates(np.array([row]), with_lanes=True)
+        self._added(row)
         return row
 
     def spawn_static(self, kind: Kind, lane: LaneIndex, s: float, lateral: float, tag: str) -> int:
         """Add a parked car, cone, warning sign or fence during the episode (training's crash
         injection, ``perturb.crash_ahead``); returns its actor id."""
         row = add_static(self.actors, self.lanes, kind, lane, s, lateral=lateral, tag=tag)
-        self._s = np.vstack([self._s, np.zeros((1, self.lanes.n))])
-        self._r = np.vstack([self._r, np.zeros((1, self.lanes.n))])
-        self._update_coordinates(np.array([row]), with_lanes=True)
+        self._added(row)
         return int(self.actors.id[row])
 
     def signal_visible(self) -> np.ndarray:

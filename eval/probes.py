@@ -34,6 +34,7 @@ from plantrl.envs.env import PlanTDrivingEnv
 from plantrl.envs.geometry import to_world
 from plantrl.envs.observation import observe
 from plantrl.envs.perturb import (
+    CRASH_MIN_SPEED,
     IDENTITY,
     SWEEPS,
     Perturbation,
@@ -657,7 +658,7 @@ class _CrashInjector:
 
         w = env.world
         v = float(w.actors.speed[w.ego])
-        if self.injected_at is None and w.t >= 3.0 and v > 3.0:
+        if self.injected_at is None and w.t >= 3.0 and v > CRASH_MIN_SPEED:
             crash_ahead(env, tag="obstacle")
             self.injected_at = w.t
         elif self.injected_at is not None and w.t - self.injected_at <= 3.0:

@@ -16,7 +16,7 @@ import gymnasium as gym
 import numpy as np
 
 from plantrl.envs.env import PlanTDrivingEnv
-from plantrl.envs.perturb import crash_ahead
+from plantrl.envs.perturb import CRASH_MIN_SPEED, crash_ahead
 from plantrl.envs.suites import get_suite
 from plantrl.rl_finetune.rewards import RewardConfig, RewardWrapper
 
@@ -62,7 +62,6 @@ class SuiteEnv(gym.Env):
 
 
 INJECT_WINDOW_S = (3.0, 25.0)  # when in an episode the crash may come (episodes run 40 to 60 s)
-INJECT_MIN_SPEED = 3.0  # m/s: a crash at a crawl is no crash to react to; the probe's too
 
 
 class CrashInjection(gym.Wrapper):
@@ -101,7 +100,7 @@ class CrashInjection(gym.Wrapper):
         assert world is not None and world.ego is not None
         fired = False
         due = self.at_t is not None and self.injected_id is None and world.t >= self.at_t
-        if due and float(world.actors.speed[world.ego]) > INJECT_MIN_SPEED:
+        if due and float(world.actors.speed[world.ego]) > CRASH_MIN_SPEED:
             self.injected_id = crash_ahead(driving.current)
             fired = True
         obs, reward, terminated, truncated, info = self.env.step(action)
