@@ -34,6 +34,8 @@ class PipelinePreset:
     # false: PPO trains the crash map and the critic only, PlanT's weights stay (FinetuneConfig)
     ppo_train_planner: bool
     ppo_eval_every: int  # iterations between closed-loop evaluations on short/val (0: none)
+    # FinetuneConfig.crash_injection: the share of PPO training episodes given one crash
+    ppo_crash_injection: float
     eval_routes: int | None  # from short/test; None = all 209
     probe_seeds: int | None  # probe seeds per probe; None = all 5
     workers: int = 2
@@ -57,6 +59,7 @@ PIPELINE_PRESETS = {
         # what they do learn is the crash map (docs/ppo.md)
         ppo_train_planner=False,
         ppo_eval_every=0,
+        ppo_crash_injection=1.0,
         eval_routes=66,  # 6 per family
         probe_seeds=2,
     ),
@@ -68,6 +71,7 @@ PIPELINE_PRESETS = {
         ppo_decisions=92_160,
         ppo_train_planner=True,
         ppo_eval_every=15,
+        ppo_crash_injection=0.5,
         eval_routes=None,
         probe_seeds=None,
         ppo_seeds=(10, 11, 12),
@@ -80,6 +84,7 @@ PIPELINE_PRESETS = {
         ppo_decisions=64,
         ppo_train_planner=False,
         ppo_eval_every=0,
+        ppo_crash_injection=1.0,
         eval_routes=11,
         probe_seeds=1,
         ppo_n_steps=32,
@@ -122,6 +127,7 @@ def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
         batch_size=min(256, p.ppo_n_steps * 4),
         seeds=p.ppo_seeds,
         train_planner=p.ppo_train_planner,
+        crash_injection=p.ppo_crash_injection,
     )
     ppo = finetune(out / "bc", out / "ppo", ppo_cfg)
     summaries = {}

@@ -125,7 +125,7 @@ def add_zone(spec: RuleSpec, s0: float, s1: float, timeout_s: float, name: str =
     spec.zones.append(Zone(s0, s1, timeout_s, name))
 
 
-def add_spawn(spec: RuleSpec, lane: LaneIndex, per_minute: float, speed: float) -> None:
+def add_spawn(spec: RuleSpec, lane: LaneIndex, per_minute: float, speed: float, tag: str = "traffic") -> None:
     if per_minute < 0 or speed < 0:
         raise ValueError("a spawn needs per_minute >= 0 and speed >= 0")
-    spec.spawns.append(Spawn(lane, per_minute, speed))
+    spec.spawns.append(Spawn(lane, per_minute, speed, tag))

@@ -67,7 +67,7 @@ class World(Protocol):
     @property
     def route_s(self) -> float: ...
 
-    def spawn_car(self, lane: LaneIndex, s: float, speed: float) -> int: ...
+    def spawn_car(self, lane: LaneIndex, s: float, speed: float, tag: str) -> int: ...
 
 
 # plain ints: comparing against IntEnum members goes through enum machinery each time
@@ -174,6 +174,7 @@ class Spawn:
     lane: LaneIndex
     per_minute: float
     speed: float
+    tag: str = "traffic"
 
 
 @dataclass
@@ -289,7 +290,7 @@ class Rules:
         solid = a.alive & a.solid
         if np.any(solid & (s > -10.0) & (s < 20.0) & (np.abs(r) < 3.0)):
             return
-        world.spawn_car(spawn.lane, 0.0, spawn.speed)
+        world.spawn_car(spawn.lane, 0.0, spawn.speed, spawn.tag)
 
     def walk(self, world: World, rows: np.ndarray, dt: float) -> None:
         """Move walking pedestrians along their crossing; at its end they stand still."""

@@ -301,6 +301,11 @@ ACTOR_KEYS = {
     "tag",
 }
 FLOW_KEYS = {"density", "speed_factor", "keep_clear_from", "keep_clear_to", "invading"}
+# A traffic block's role, as CARLA's role_name: "background" cars are what the minimum-speed
+# test compares the ego with (BackgroundActivity's); "scenario" flows are the scenario's own
+# (OppositeActorFlow, InvadingActorFlow and ActorFlow spawn with role "scenario").
+TRAFFIC_ROLES = ("background", "scenario")
+TRAFFIC_TAG = {"background": "traffic", "scenario": "flow"}
 
 
 def load(path: str | Path) -> ScenarioSpec:
@@ -481,12 +486,14 @@ def _parse_route(rd: _Reader, raw: Any, road: dict) -> dict[str, Any]:
 
 def _parse_traffic(rd: _Reader, raw: Any, road: dict) -> dict[str, Any]:
     allowed = {
-        "two_way": {"oncoming", "ahead"},
-        "one_way": {"lanes"},
-        "junction": {"spawn_per_minute", "queue"},
+        "two_way": {"oncoming", "ahead", "role"},
+        "one_way": {"lanes", "role"},
+        "junction": {"spawn_per_minute", "queue", "role"},
     }
     traffic = rd.mapping(raw, "traffic", allowed[road["type"]])
     out: dict[str, Any] = {}
+    if "role" in traffic:
+        out["role"] = rd.text(traffic, "role", "traffic", options=TRAFFIC_ROLES)
     for key in ("oncoming", "ahead", "lanes"):
         if key in traffic:
             m = rd.mapping(traffic[key], f"traffic.{key}", FLOW_KEYS)
@@ -622,13 +629,14 @@ def build(spec: ScenarioSpec, rng: np.random.Generator) -> Scene:
         control = "light" if road["control"] == "lights" else "stop"
         per_minute = draw(spec.traffic["spawn_per_minute"]) if "spawn_per_minute" in spec.traffic else 10.0
         queue = draw(spec.traffic["queue"]) if "queue" in spec.traffic else 1.5
+        tag = TRAFFIC_TAG[spec.traffic.get("role", "background")]
         for k, lane in enumerate(arms):
             add_stop_line(actors, table, rules, lane, kind=control, group=k % 2)
             if k != 3:  # the ego's arm gets no traffic
                 add_traffic_flow(
-                    actors, table, [lane], rng, queue, 0.7 * limit, (0.0, road["arm_length"] - 15.0)
+                    actors, table, [lane], rng, queue, 0.7 * limit, (0.0, road["arm_length"] - 15.0), tag=tag
                 )
-                add_spawn(rules, lane, per_minute, 0.7 * limit)
+                add_spawn(rules, lane, per_minute, 0.7 * limit, tag=tag)
     _build_traffic(spec, table, lanes, actors, rng, draw, limit, ego_s)
     _check_overlaps(spec, actors)
     # the episode's route runs from the ego's lane (to ``end_s`` if given); scene positions
@@ -677,10 +685,19 @@ def _build_traffic(spec, table, lanes, actors, rng, draw, limit, ego_s: float) -
             names = [n for n in lanes if n.startswith("ego:")] if key == "lanes" else ["ego"]
             windows.append((ego_s - 15.0, ego_s + 25.0))
         invading = draw(flow["invading"])
+        tag = TRAFFIC_TAG[spec.traffic.get("role", "background")]
         for name in names:
             start = len(actors)
             add_traffic_flow(
-                actors, table, lanes[name], rng, density, factor * limit, (0.0, 1e9), keep_clear=windows
+                actors,
+                table,
+                lanes[name],
+                rng,
+                density,
+                factor * limit,
+                (0.0, 1e9),
+                keep_clear=windows,
+                tag=tag,
             )
             if invading:
                 actors.lat_offset[start:] = invading  # left of their lane: over the centre line

@@ -355,8 +355,9 @@ class World:
         self._r = np.vstack([self._r, np.zeros((1, self.lanes.n))])
         self._update_coordinates(np.array([row]), with_lanes=True)
 
-    def spawn_car(self, lane: LaneIndex, s: float, speed: float) -> int:
-        """Add an IDM car during the episode (traffic spawners); returns its row."""
+    def spawn_car(self, lane: LaneIndex, s: float, speed: float, tag: str = "traffic") -> int:
+        """Add an IDM car during the episode (traffic spawners); returns its row. ``tag``
+        "traffic" makes it background traffic for the minimum-speed test."""
         row = add_car(
             self.actors,
             self.lanes,
@@ -365,6 +366,7 @@ class World:
             speed,
             target_speed=speed,
             delta=float(self.rng.uniform(3.5, 4.5)),
+            tag=tag,
         )
         self._added(row)
         return row
@@ -452,8 +454,9 @@ class World:
 
     def background_speed(self) -> float | None:
         """The mean speed of the background traffic (the IDM cars tagged ``traffic``, as
-        CARLA's ``MinimumSpeedRouteTest`` takes every vehicle whose role is "background"),
-        or None when there is none."""
+        CARLA's ``MinimumSpeedRouteTest`` takes every vehicle whose role is "background";
+        flows of a traffic block with ``role: scenario`` are tagged ``flow``), or None when
+        there is none."""
         a = self.actors
         if len(self._background) != len(a):  # traffic spawners append rows
             self._background = np.array([tag == "traffic" for tag in a.tag], dtype=bool)

@@ -14,6 +14,7 @@ actors:
   - {kind: parked_car, s: site, lateral: 0.2, yaw_deg: {uniform: [15, 35]}, tag: accident}
   - {kind: parked_car, s: site + 8, lateral: -0.3, yaw_deg: {uniform: [-30, -10]}, tag: accident}
 traffic:
+  role: scenario  # CARLA: OppositeActorFlow, role "scenario"
   oncoming: {density: {uniform: [1.0, 3.0]}, speed_factor: 0.7}
 bypass:
   - {from: site - 35, to: site + 30}

@@ -13,6 +13,7 @@ actors:
   - {kind: warning_sign, s: site, lateral: 0.0, tag: construction}
   - {kind: cone, s: site + 6, count: 6, spacing: 2.5, zigzag: 0.6, tag: construction}
 traffic:
+  role: scenario  # CARLA: OppositeActorFlow, role "scenario"
   oncoming: {density: {uniform: [0.6, 2.0]}, speed_factor: 0.7}
 bypass:
   - {from: site - 30, to: site + 45}

@@ -13,6 +13,7 @@ actors:
   - {kind: warning_sign, s: site - 10, lateral: -0.8, tag: parked_obstacle}
   - {kind: parked_car, s: site, lateral: {uniform: [-1.2, -0.6]}, tag: parked_obstacle}
 traffic:
+  role: scenario  # CARLA: OppositeActorFlow, role "scenario"
   oncoming: {density: {uniform: [1.0, 3.0]}, speed_factor: 0.7}
 bypass:
   - {from: site - 30, to: site + 20}

@@ -11,4 +11,5 @@ actors:
   - {kind: fence, s: 30, to: 210, spacing: 4.0, lateral: -2.6, tag: fence}
   - {kind: fence, s: 30, to: 210, spacing: 4.0, lateral: 6.6, tag: fence}
 traffic:
+  role: scenario  # CARLA: InvadingActorFlow, role "scenario"
   oncoming: {density: {uniform: [2.0, 4.0]}, speed_factor: 0.6, invading: {uniform: [1.4, 2.4]}}

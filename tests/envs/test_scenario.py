@@ -117,6 +117,29 @@ def test_a_drawn_speed_limit_reaches_every_lane_and_the_token(tmp_path: Path) ->
         load(f)
 
 
+@pytest.mark.parametrize("road", ["pedestrian_crossing", "stop_sign"])
+def test_only_background_traffic_sets_the_min_speed_reference(tmp_path: Path, road: str) -> None:
+    """A traffic block's cars are the minimum-speed test's background unless the block has
+    ``role: scenario`` (CARLA's scenario flows); then there is no reference speed."""
+    d = copy.deepcopy(VALID[road])
+    speeds = {}
+    for role in ("background", "scenario"):
+        d["traffic"]["role"] = role
+        f = tmp_path / f"{role}.yaml"
+        f.write_text(_text(d))
+        spec = load(f)
+        env = PlanTDrivingEnv(scene_factory=lambda rng, spec=spec: build(spec, rng))
+        env.reset(seed=3)
+        for _ in range(80):  # 20 s: the junction's spawners add cars
+            env.step(route_plan(env.world, 0.0).to_action())
+        cars = [t for t in env.world.actors.tag if t in ("traffic", "flow")]
+        assert len(cars) > 0
+        assert set(cars) == {"traffic" if role == "background" else "flow"}
+        speeds[role] = env.world.background_speed()
+    assert speeds["background"] is not None and speeds["background"] > 0.0
+    assert speeds["scenario"] is None
+
+
 # ---------------------------------------------------------------------------- malformed files
 def _text(d) -> str:
     return yaml.safe_dump(d, sort_keys=False)
@@ -135,6 +158,7 @@ def _text(d) -> str:
         (lambda d: d["actors"][0].update(kind="tree"), "actors[0].kind", "must be one of"),
         (lambda d: d.pop("road"), "road", "required key is missing"),
         (lambda d: d["road"].update(segments=[["loop", 3]]), "road.segments[0]", "expected [straight"),
+        (lambda d: d["traffic"].update(role="ambient"), "traffic.role", "must be one of"),
     ],
 )
 def test_malformed_files_name_the_field_and_the_reason(
