@@ -67,7 +67,8 @@ ACTOR_KINDS = {
     "emergency": Kind.EMERGENCY_CAR,
     "fence": Kind.FENCE,
 }
-_REF = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(?:([+-])\s*([0-9]*\.?[0-9]+))?\s*$")
+_NUM = r"([0-9]*\.?[0-9]+)"
+_REF = re.compile(rf"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(?:\*\s*(-?{_NUM[1:-1]}))?\s*(?:([+-])\s*{_NUM})?\s*$")
 
 
 class ScenarioError(ValueError):
@@ -81,7 +82,8 @@ class ScenarioError(ValueError):
 # ---------------------------------------------------------------------------- values
 @dataclass(frozen=True)
 class Value:
-    """A number, a random draw, or a reference to a variable (plus an offset)."""
+    """A number, a random draw, or a reference to a variable (times a scale, plus an
+    offset: ``lim * 0.4 + 2``)."""
 
     kind: str  # "const", "uniform", "choice", "ref"
     args: tuple
@@ -93,8 +95,8 @@ class Value:
             return float(rng.uniform(self.args[0], self.args[1]))
         if self.kind == "choice":
             return float(self.args[int(rng.integers(len(self.args)))])
-        name, offset = self.args
-        return variables[name] + offset
+        name, scale, offset = self.args
+        return variables[name] * scale + offset
 
     def bounds(self, variables: dict[str, tuple[float, float]]) -> tuple[float, float]:
         """The smallest and largest value this can take."""
@@ -105,7 +107,9 @@ class Value:
         if self.kind == "choice":
             return float(min(self.args)), float(max(self.args))
         lo, hi = variables[self.args[0]]
-        return lo + self.args[1], hi + self.args[1]
+        _, scale, offset = self.args
+        a, b = lo * scale + offset, hi * scale + offset
+        return min(a, b), max(a, b)
 
 
 class _Reader:
@@ -184,12 +188,15 @@ class _Reader:
         if isinstance(raw, str):
             m = _REF.match(raw)
             if not m:
-                raise self.fail(where, f"expected 'name', 'name + x' or 'name - x', got {raw!r}")
+                raise self.fail(
+                    where, f"expected 'name', 'name + x', 'name - x' or 'name * k + x', got {raw!r}"
+                )
             name = m.group(1)
             if name not in self.variables:
                 raise self.fail(where, f"unknown variable {name!r}; defined: {sorted(self.variables)}")
-            offset = float(m.group(3)) * (-1 if m.group(2) == "-" else 1) if m.group(2) else 0.0
-            return Value("ref", (name, offset))
+            scale = float(m.group(2)) if m.group(2) else 1.0
+            offset = float(m.group(4)) * (-1 if m.group(3) == "-" else 1) if m.group(3) else 0.0
+            return Value("ref", (name, scale, offset))
         if isinstance(raw, dict) and len(raw) == 1:
             ((kind, args),) = raw.items()
             if kind == "uniform":
@@ -243,6 +250,7 @@ class ActorSpec:
     cross_m: Value
     tag: str
     path: str  # field path in the file, for build-time errors
+    present: Value | None = None  # built when the drawn value is >= 0.5; None: always
 
 
 @dataclass(frozen=True)
@@ -299,6 +307,7 @@ ACTOR_KEYS = {
     "trigger_m",
     "cross_m",
     "tag",
+    "present",
 }
 FLOW_KEYS = {"density", "speed_factor", "keep_clear_from", "keep_clear_to", "invading"}
 # A traffic block's role, as CARLA's role_name: "background" cars are what the minimum-speed
@@ -556,6 +565,7 @@ def _parse_actor(rd: _Reader, raw: Any, path: str, road: dict) -> ActorSpec:
         cross_m=rd.value(a, "cross_m", path, 10.0, 1.0, 40.0),
         tag=rd.text(a, "tag", path, default=kind),
         path=path,
+        present=rd.value(a, "present", path, None, 0.0, 1.0) if "present" in a else None,
     )
 
 
@@ -704,6 +714,9 @@ def _build_traffic(spec, table, lanes, actors, rng, draw, limit, ego_s: float) -
 
 
 def _build_actor(spec, a: ActorSpec, table, lanes, actors: Actors, rules: RuleSpec, draw) -> None:
+    # drawn first and only where given, so files without ``present`` draw exactly as before
+    if a.present is not None and draw(a.present) < 0.5:
+        return
     seq = lanes[a.lane] if a.lane in lanes else lanes["ego"]
     s0 = draw(a.s)
     count = a.count

@@ -12,6 +12,7 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from plantrl.envs.actors import Kind
 from plantrl.envs.env import PlanTDrivingEnv
 from plantrl.envs.scenario import SCENARIO_DIR, ScenarioError, build, list_families, load, parse
 from plantrl.envs.scripted import route_plan
@@ -138,6 +139,48 @@ def test_only_background_traffic_sets_the_min_speed_reference(tmp_path: Path, ro
         speeds[role] = env.world.background_speed()
     assert speeds["background"] is not None and speeds["background"] > 0.0
     assert speeds["scenario"] is None
+
+
+def test_present_draws_whether_an_actor_is_built(tmp_path: Path) -> None:
+    d = copy.deepcopy(VALID["construction_obstacle"])
+    sign = next(a for a in d["actors"] if a["kind"] == "warning_sign")
+    kinds = {}
+    for present in (0, 1, {"choice": [0, 1]}):
+        sign["present"] = present
+        f = tmp_path / "present.yaml"
+        f.write_text(_text(d))
+        spec = load(f)
+        kinds[str(present)] = [
+            sum(k == Kind.WARNING_SIGN for k in build(spec, np.random.default_rng(seed)).actors.kind)
+            for seed in range(12)
+        ]
+    assert kinds["0"] == [0] * 12 and kinds["1"] == [1] * 12
+    assert set(kinds["{'choice': [0, 1]}"]) == {0, 1}
+    sign["present"] = 2
+    f.write_text(_text(d))
+    with pytest.raises(ScenarioError, match=r"actors\[0\].present: out of range"):
+        load(f)
+
+
+def test_a_reference_can_scale_a_variable(tmp_path: Path) -> None:
+    """``lim * 0.5 - 10``: the pedestrian's trigger follows the drawn limit."""
+    d = copy.deepcopy(VALID["pedestrian_crossing"])
+    d["vars"]["lim"] = {"choice": [50, 120]}
+    d["speed_limit_kmh"] = "lim"
+    d["actors"][0]["trigger_m"] = "lim * 0.5 - 10"
+    f = tmp_path / "scaled.yaml"
+    f.write_text(_text(d))
+    spec = load(f)
+    seen = set()
+    for seed in range(8):
+        trigger = build(spec, np.random.default_rng(seed)).rules.crossings[0].trigger_m
+        assert trigger in (15.0, 50.0)  # 50 * 0.5 - 10 and 120 * 0.5 - 10
+        seen.add(trigger)
+    assert seen == {15.0, 50.0}
+    d["actors"][0]["trigger_m"] = "lim * -1"
+    f.write_text(_text(d))
+    with pytest.raises(ScenarioError, match=r"trigger_m: out of range .* can take -120 .. -50"):
+        load(f)
 
 
 # ---------------------------------------------------------------------------- malformed files
