@@ -34,8 +34,10 @@ class PipelinePreset:
     # false: PPO trains the crash map and the critic only, PlanT's weights stay (FinetuneConfig)
     ppo_train_planner: bool
     ppo_eval_every: int  # iterations between closed-loop evaluations on short/val (0: none)
-    # FinetuneConfig.crash_injection: the share of PPO training episodes given one crash
+    # FinetuneConfig.crash_injection (the share of PPO training episodes given one crash) and
+    # crash_lr: 12 iterations need every episode's crash and a faster map to learn the stop
     ppo_crash_injection: float
+    ppo_crash_lr: float
     eval_routes: int | None  # from short/test; None = all 209
     probe_seeds: int | None  # probe seeds per probe; None = all 5
     workers: int = 2
@@ -60,6 +62,7 @@ PIPELINE_PRESETS = {
         ppo_train_planner=False,
         ppo_eval_every=0,
         ppo_crash_injection=1.0,
+        ppo_crash_lr=1.0,
         eval_routes=66,  # 6 per family
         probe_seeds=2,
     ),
@@ -72,6 +75,7 @@ PIPELINE_PRESETS = {
         ppo_train_planner=True,
         ppo_eval_every=15,
         ppo_crash_injection=0.5,
+        ppo_crash_lr=0.5,
         eval_routes=None,
         probe_seeds=None,
         ppo_seeds=(10, 11, 12),
@@ -85,6 +89,7 @@ PIPELINE_PRESETS = {
         ppo_train_planner=False,
         ppo_eval_every=0,
         ppo_crash_injection=1.0,
+        ppo_crash_lr=1.0,
         eval_routes=11,
         probe_seeds=1,
         ppo_n_steps=32,
@@ -128,6 +133,7 @@ def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
         seeds=p.ppo_seeds,
         train_planner=p.ppo_train_planner,
         crash_injection=p.ppo_crash_injection,
+        crash_lr=p.ppo_crash_lr,
     )
     ppo = finetune(out / "bc", out / "ppo", ppo_cfg)
     summaries = {}
