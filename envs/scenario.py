@@ -78,6 +78,9 @@ class ScenarioError(ValueError):
         super().__init__(f"{source}: {path}: {reason}")
         self.source, self.path, self.reason = source, path, reason
 
+    def __reduce__(self):  # a worker's error reaches the parent (the default pickles the message)
+        return type(self), (self.source, self.path, self.reason)
+
 
 # ---------------------------------------------------------------------------- values
 @dataclass(frozen=True)

@@ -40,6 +40,10 @@ class SuiteError(ValueError):
 
     def __init__(self, source: str, field_path: str, reason: str) -> None:
         super().__init__(f"{source}: {field_path}: {reason}")
+        self.source, self.field_path, self.reason = source, field_path, reason
+
+    def __reduce__(self):  # a worker's error reaches the parent (the default pickles the message)
+        return type(self), (self.source, self.field_path, self.reason)
 
 
 @dataclass(frozen=True)

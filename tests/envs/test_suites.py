@@ -4,13 +4,17 @@ from __future__ import annotations
 
 import json
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
+import yaml
 
 from plantrl.cli import main
 from plantrl.envs.difficulty import construction_needs_wait
-from plantrl.envs.scenario import SCENARIO_DIR
+from plantrl.envs.scenario import SCENARIO_DIR, build, load
 from plantrl.envs.suites import SPLITS, SuiteError, get_suite, load_suite, packaged_suites, scenario_suite
 
 SHORT = (  # the short suite as it was defined in code before it became a file
@@ -55,6 +59,25 @@ def test_splits_are_disjoint_and_short_has_every_family_and_200_test_pairs() -> 
         get_suite("short").pairs("holdout")
     with pytest.raises(ValueError, match="unknown suite"):
         get_suite("medium")
+
+
+def test_wide_has_the_short_families_and_each_draws_the_limit_and_the_start_pose() -> None:
+    wide = get_suite("wide")
+    by_name = {name: load(name) for name in wide.scenarios}
+    specs = list(by_name.values())
+    assert {spec.family for spec in specs} == {load(name).family for name in SHORT}
+    limits = set()
+    for spec in specs:
+        assert spec.speed_limit_kmh.kind != "const", spec.source
+        for key in ("lateral", "yaw_deg"):
+            assert spec.ego[key].kind != "const", (spec.source, key)
+        for seed in range(12):
+            lanes = build(spec, np.random.default_rng(seed)).lanes
+            limits.add(round(float(lanes.speed_limit[0]) * 3.6))
+    assert limits == {50, 80, 100, 120}
+    for split in SPLITS:  # every pair builds: no overlapping spawns in any drawn layout
+        for scenario, seed in wide.pairs(split):
+            build(by_name[scenario], np.random.default_rng(seed))
 
 
 def test_construction_site_needs_waiting_for_a_gap_in_at_least_30_percent_of_test_seeds() -> None:
@@ -129,3 +152,34 @@ def test_evaluate_scores_scenario_files_outside_the_package(
     assert summary["per_family"]["StopSign"]["routes"] == 1
     assert main(["evaluate", "--scenarios", str(tmp_path / "missing.yaml"), "--out", str(out)]) == 2
     assert "no such scenario file or folder" in capsys.readouterr().err
+
+
+def test_a_scene_that_fails_to_build_in_a_worker_stops_the_evaluation(tmp_path: Path) -> None:
+    """A ScenarioError raised in a worker process reaches the parent as one clear error; an
+    exception the pool cannot unpickle would leave the parent waiting forever."""
+    scene = yaml.safe_load((SCENARIO_DIR / "parked_obstacle.yaml").read_text())
+    scene["actors"].append({"kind": "parked_car", "s": "site + 1", "lateral": -0.9, "tag": "twin"})
+    bad = _write(tmp_path / "twin.yaml", yaml.safe_dump(scene, sort_keys=False))
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "plantrl.cli",
+            "evaluate",
+            "--driver",
+            "expert",
+            "--scenarios",
+            str(bad),
+            "--seeds",
+            "2",
+            "--workers",
+            "2",
+            "--out",
+            str(tmp_path / "eval"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode != 0
+    assert "overlapping spawn: 'parked_obstacle' (parked_car) and 'twin' (parked_car)" in done.stderr
