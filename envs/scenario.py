@@ -67,8 +67,9 @@ ACTOR_KINDS = {
     "emergency": Kind.EMERGENCY_CAR,
     "fence": Kind.FENCE,
 }
-_NUM = r"([0-9]*\.?[0-9]+)"
-_REF = re.compile(rf"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(?:\*\s*(-?{_NUM[1:-1]}))?\s*(?:([+-])\s*{_NUM})?\s*$")
+_NUM = r"[0-9]*\.?[0-9]+"
+# name, then an optional signed factor (* k), then an optional offset (+ x or - x)
+_REF = re.compile(rf"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(?:\*\s*(-?{_NUM}))?\s*(?:([+-])\s*({_NUM}))?\s*$")
 
 
 class ScenarioError(ValueError):
@@ -642,7 +643,7 @@ def build(spec: ScenarioSpec, rng: np.random.Generator) -> Scene:
         control = "light" if road["control"] == "lights" else "stop"
         per_minute = draw(spec.traffic["spawn_per_minute"]) if "spawn_per_minute" in spec.traffic else 10.0
         queue = draw(spec.traffic["queue"]) if "queue" in spec.traffic else 1.5
-        tag = TRAFFIC_TAG[spec.traffic.get("role", "background")]
+        tag = _traffic_tag(spec)
         for k, lane in enumerate(arms):
             add_stop_line(actors, table, rules, lane, kind=control, group=k % 2)
             if k != 3:  # the ego's arm gets no traffic
@@ -685,6 +686,10 @@ def _locate_checked(spec: ScenarioSpec, table: LaneTable, lanes: list, s: float,
     return locate(table, lanes, s)
 
 
+def _traffic_tag(spec: ScenarioSpec) -> str:
+    return TRAFFIC_TAG[spec.traffic.get("role", "background")]
+
+
 def _build_traffic(spec, table, lanes, actors, rng, draw, limit, ego_s: float) -> None:
     for key, flow in spec.traffic.items():
         if key not in ("oncoming", "ahead", "lanes"):
@@ -698,7 +703,7 @@ def _build_traffic(spec, table, lanes, actors, rng, draw, limit, ego_s: float) -
             names = [n for n in lanes if n.startswith("ego:")] if key == "lanes" else ["ego"]
             windows.append((ego_s - 15.0, ego_s + 25.0))
         invading = draw(flow["invading"])
-        tag = TRAFFIC_TAG[spec.traffic.get("role", "background")]
+        tag = _traffic_tag(spec)
         for name in names:
             start = len(actors)
             add_traffic_flow(
