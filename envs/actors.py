@@ -68,6 +68,12 @@ KIND_CLASS = {
     Kind.STOP_SIGN: ObjectClass.STOP_SIGN,
 }
 
+# Tags of IDM traffic, as CARLA's role_name: background cars are what the minimum-speed test
+# compares the ego with; a scenario's own flows (CARLA's OppositeActorFlow, InvadingActorFlow,
+# ActorFlow: role "scenario") are not.
+BACKGROUND_TAG = "traffic"
+SCENARIO_FLOW_TAG = "flow"
+
 # Default footprints (length, width) in metres.
 KIND_SIZE = {
     Kind.EGO: (4.9, 2.1),  # about a Lincoln MKZ, CARLA's default ego

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 from highway_env.road.road import LaneIndex
 
-from plantrl.envs.actors import Actors, Behaviour, Kind
+from plantrl.envs.actors import BACKGROUND_TAG, Actors, Behaviour, Kind
 from plantrl.envs.lanes import LaneTable
 from plantrl.envs.traffic import initial_timer
 
@@ -27,7 +27,7 @@ def add_car(
     target_speed: float | None = None,
     delta: float = 4.0,
     lane_change: bool = True,
-    tag: str = "traffic",
+    tag: str = BACKGROUND_TAG,
 ) -> int:
     """An IDM/MOBIL car on a lane (highway-env's default timer phase)."""
     pos, heading = lane_pose(table, lane, s)

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 from highway_env.road.road import LaneIndex
 
-from plantrl.envs.actors import Actors, Behaviour, Kind, ObjectClass
+from plantrl.envs.actors import BACKGROUND_TAG, Actors, Behaviour, Kind, ObjectClass
 from plantrl.envs.lanes import LaneTable
 from plantrl.envs.placement import add_car, lane_pose
 from plantrl.envs.rules import Crossing, CutIn, RuleSpec, Spawn, StopLine, Zone
@@ -125,7 +125,9 @@ def add_zone(spec: RuleSpec, s0: float, s1: float, timeout_s: float, name: str =
     spec.zones.append(Zone(s0, s1, timeout_s, name))
 
 
-def add_spawn(spec: RuleSpec, lane: LaneIndex, per_minute: float, speed: float, tag: str = "traffic") -> None:
+def add_spawn(
+    spec: RuleSpec, lane: LaneIndex, per_minute: float, speed: float, tag: str = BACKGROUND_TAG
+) -> None:
     if per_minute < 0 or speed < 0:
         raise ValueError("a spawn needs per_minute >= 0 and speed >= 0")
     spec.spawns.append(Spawn(lane, per_minute, speed, tag))

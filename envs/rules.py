@@ -44,7 +44,7 @@ from typing import Protocol
 import numpy as np
 from highway_env.road.road import LaneIndex
 
-from plantrl.envs.actors import Actors, Behaviour, Kind
+from plantrl.envs.actors import BACKGROUND_TAG, Actors, Behaviour, Kind
 from plantrl.envs.events import StepEvents
 from plantrl.envs.lanes import LaneTable
 from plantrl.envs.route import Route
@@ -174,7 +174,7 @@ class Spawn:
     lane: LaneIndex
     per_minute: float
     speed: float
-    tag: str = "traffic"
+    tag: str = BACKGROUND_TAG
 
 
 @dataclass

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from plantrl.envs.actors import Actors, Behaviour, Kind
+from plantrl.envs.actors import BACKGROUND_TAG, SCENARIO_FLOW_TAG, Actors, Behaviour, Kind
 from plantrl.envs.contact import find_contacts
 from plantrl.envs.junction import TURNS, four_way_junction
 from plantrl.envs.lanes import LaneTable
@@ -314,11 +314,9 @@ ACTOR_KEYS = {
     "present",
 }
 FLOW_KEYS = {"density", "speed_factor", "keep_clear_from", "keep_clear_to", "invading"}
-# A traffic block's role, as CARLA's role_name: "background" cars are what the minimum-speed
-# test compares the ego with (BackgroundActivity's); "scenario" flows are the scenario's own
-# (OppositeActorFlow, InvadingActorFlow and ActorFlow spawn with role "scenario").
-TRAFFIC_ROLES = ("background", "scenario")
-TRAFFIC_TAG = {"background": "traffic", "scenario": "flow"}
+# a traffic block's role (CARLA's role_name) and the tag its cars carry
+TRAFFIC_TAG = {"background": BACKGROUND_TAG, "scenario": SCENARIO_FLOW_TAG}
+TRAFFIC_ROLES = tuple(TRAFFIC_TAG)
 
 
 def load(path: str | Path) -> ScenarioSpec:

@@ -20,7 +20,7 @@ import numpy as np
 from highway_env.road.lane import CircularLane, LineType, StraightLane
 from highway_env.road.road import LaneIndex, RoadNetwork
 
-from plantrl.envs.actors import KIND_SIZE, Actors, Behaviour, Kind
+from plantrl.envs.actors import BACKGROUND_TAG, KIND_SIZE, Actors, Behaviour, Kind
 from plantrl.envs.lanes import LaneTable
 from plantrl.envs.placement import add_car, add_static, lane_pose
 from plantrl.envs.route import Route
@@ -231,7 +231,7 @@ def add_traffic_flow(
     speed: float,
     s_range: tuple[float, float],
     keep_clear: tuple[float, float] | list[tuple[float, float]] | None = None,
-    tag: str = "traffic",
+    tag: str = BACKGROUND_TAG,
 ) -> int:
     """Cars along a lane sequence at ``density`` cars per 100 m, gaps drawn from the
     generator, speeds around ``speed``; none inside the ``keep_clear`` windows (arc length

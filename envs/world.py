@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from highway_env.road.road import LaneIndex, RoadNetwork
 
-from plantrl.envs.actors import Actors, Behaviour, Kind, ObjectClass
+from plantrl.envs.actors import BACKGROUND_TAG, Actors, Behaviour, Kind, ObjectClass
 from plantrl.envs.contact import candidate_pairs, find_contacts, remove_inward_speed
 from plantrl.envs.controllers import Control, EgoModelConfig, ego_step
 from plantrl.envs.events import EventConfig, EventTracker, StepEvents, route_timeout_s
@@ -355,9 +355,9 @@ class World:
         self._r = np.vstack([self._r, np.zeros((1, self.lanes.n))])
         self._update_coordinates(np.array([row]), with_lanes=True)
 
-    def spawn_car(self, lane: LaneIndex, s: float, speed: float, tag: str = "traffic") -> int:
+    def spawn_car(self, lane: LaneIndex, s: float, speed: float, tag: str = BACKGROUND_TAG) -> int:
         """Add an IDM car during the episode (traffic spawners); returns its row. ``tag``
-        "traffic" makes it background traffic for the minimum-speed test."""
+        ``BACKGROUND_TAG`` makes it background traffic for the minimum-speed test."""
         row = add_car(
             self.actors,
             self.lanes,
@@ -453,13 +453,12 @@ class World:
         )
 
     def background_speed(self) -> float | None:
-        """The mean speed of the background traffic (the IDM cars tagged ``traffic``, as
-        CARLA's ``MinimumSpeedRouteTest`` takes every vehicle whose role is "background";
-        flows of a traffic block with ``role: scenario`` are tagged ``flow``), or None when
-        there is none."""
+        """The mean speed of the background traffic (the IDM cars tagged ``BACKGROUND_TAG``,
+        as CARLA's ``MinimumSpeedRouteTest`` takes every vehicle whose role is
+        "background"), or None when there is none."""
         a = self.actors
         if len(self._background) != len(a):  # traffic spawners append rows
-            self._background = np.array([tag == "traffic" for tag in a.tag], dtype=bool)
+            self._background = np.array([tag == BACKGROUND_TAG for tag in a.tag], dtype=bool)
         rows = self._background & a.alive & (a.behaviour == _IDM)
         return float(a.speed[rows].mean()) if rows.any() else None
 
