@@ -4,7 +4,8 @@
 Each stage writes into ``OUT/<stage>`` and is skipped when its output is complete, so a
 killed pipeline resumes where it stopped (collection, BC, PPO and evaluation resume inside
 too; the probes rerun as a whole). The result: ``OUT/report.md`` and
-``OUT/eval/{expert,lane-follower,bc,ppo}/summary.json``.
+``OUT/eval/{expert,lane-follower,bc,ppo}/summary.json``, and ``ppo-nomap`` (the PPO
+model with its crash map at identity) where PPO trains PlanT's weights too.
 """
 
 from __future__ import annotations
@@ -86,7 +87,7 @@ PIPELINE_PRESETS = {
         bc_budget_min=0.2,
         dagger_rounds=1,
         ppo_decisions=64,
-        ppo_train_planner=False,
+        ppo_train_planner=True,  # so that the tests reach the ppo-nomap row
         ppo_eval_every=0,
         ppo_crash_injection=1.0,
         ppo_crash_lr=1.0,
@@ -143,17 +144,20 @@ def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
         "bc": f"bc:{out / 'bc'}",
         "ppo": f"ppo:{out / 'ppo'}",
     }
+    if p.ppo_train_planner:
+        # what PlanT's weights learned apart from the two-number crash map; without planner
+        # training this model drives exactly as BC does, so it is left out
+        drivers["ppo-nomap"] = f"ppo-nomap:{out / 'ppo'}"
     for name, driver in drivers.items():
         _stage(4, f"evaluate {name} on short/test -> {out / 'eval' / name}")
         summaries[name] = evaluate(
             driver, "short", "test", out / "eval" / name, workers=p.workers, limit=p.eval_routes
         )
-    _stage(5, f"probes: {len(PROBES)} analyses, expert vs bc vs ppo -> {out / 'probes'}")
+    probed = {name: d for name, d in drivers.items() if name != "lane-follower"}
+    _stage(5, f"probes: {len(PROBES)} analyses, {' vs '.join(probed)} -> {out / 'probes'}")
     probes_done = out / "probes" / "done.json"
     if not probes_done.exists():
-        run_probes(
-            list(PROBES), [drivers["expert"], drivers["bc"], drivers["ppo"]], out / "probes", p.probe_seeds
-        )
+        run_probes(list(PROBES), list(probed.values()), out / "probes", p.probe_seeds)
         atomic.write_json(probes_done, {"seeds": p.probe_seeds})
     _stage(6, f"report -> {out / 'report.md'}")
     epochs = sum(st["train"]["epochs"] for st in dagger["stages"])
@@ -163,6 +167,10 @@ def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
         f"{epochs:.1f} epochs in all; PPO {ppo['decisions']} decisions "
         f"({ppo['iterations']} iterations), {runs}{what}."
     )
+    if not p.ppo_train_planner:
+        preamble += (
+            " PlanT's weights stay BC's, so with its crash map at identity the PPO model is the BC model."
+        )
     write_report([out / "eval" / n for n in drivers], out / "probes", out / "report.md", preamble=preamble)
     result = {
         "preset": preset_name,

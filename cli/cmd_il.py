@@ -15,7 +15,7 @@ from plantrl.cli.args import (
     model_overrides,
 )
 from plantrl.il_pretrain.bc import BCConfig, train_bc
-from plantrl.il_pretrain.collect import collect, dataset_info
+from plantrl.il_pretrain.collect import collect, dataset_info, recorded_split
 from plantrl.il_pretrain.dagger import DAggerConfig, train_dagger
 from plantrl.il_pretrain.distributed import Ranks
 from plantrl.policies import checkpoint
@@ -70,6 +70,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--data", required=True, help="the expert dataset (plantrl collect --out)")
     p.add_argument("--out", required=True)
     add_model_preset(p)
+    p.add_argument("--suite", default=None, help="the suite the rounds drive (default: the data's own)")
+    p.add_argument("--split", default=None, help="its split (default: the data's own)")
     p.add_argument("--rounds", type=int, default=2)
     p.add_argument("--budget-min", type=float, default=30.0, help="training minutes over all rounds")
     p.add_argument("--first-share", type=float, default=0.4, help="of the budget for BC on the expert data")
@@ -141,7 +143,11 @@ def cmd_train_bc(args: argparse.Namespace) -> int:
 
 
 def cmd_dagger(args: argparse.Namespace) -> int:
+    # the rounds drive the routes the expert data comes from, unless told otherwise
+    suite, split = recorded_split(Path(args.data)) or (DAggerConfig.suite, DAggerConfig.split)
     cfg = DAggerConfig(
+        suite=args.suite or suite,
+        split=args.split or split,
         rounds=args.rounds,
         budget_min=args.budget_min,
         first_share=args.first_share,

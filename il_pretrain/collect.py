@@ -214,6 +214,15 @@ def read_index(out_dir: Path) -> dict[str, Any]:
     return index
 
 
+def recorded_split(out_dir: Path) -> tuple[str, str] | None:
+    """The (suite, split) a dataset's routes come from, as ``collect`` recorded them; None
+    for a dataset written before plantrl recorded them."""
+    index = read_index(out_dir)
+    if "suite" not in index:
+        return None
+    return index["suite"], index["split"]
+
+
 def collect(
     suite: str,
     split: str,
@@ -248,6 +257,12 @@ def collect(
         done = {r.get("learner") for r in index["routes"].values()}
         if done and done != {learner_key}:
             raise ValueError(f"{out_dir}: holds routes driven by {sorted(map(str, done))}; use a new --out")
+        origin = (index.get("suite", suite), index.get("split", split))
+        if index["routes"] and origin != (suite, split):
+            raise ValueError(
+                f"{out_dir}: holds routes of {origin[0]}/{origin[1]}, not {suite}/{split}; use a new --out"
+            )
+        index["suite"], index["split"] = suite, split
         rasters = {bool(r.get("map_raster", False)) for r in index["routes"].values()}
         if rasters and rasters != {map_raster}:
             have = "with" if rasters == {True} else "without"

@@ -35,7 +35,7 @@ from typing import Any
 
 from plantrl import atomic
 from plantrl.il_pretrain.bc import BCConfig, train_bc
-from plantrl.il_pretrain.collect import collect
+from plantrl.il_pretrain.collect import collect, recorded_split
 from plantrl.policies.plant import model_preset
 
 
@@ -86,6 +86,12 @@ def train_dagger(
     model_overrides: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     run_dir = Path(run_dir)
+    origin = recorded_split(Path(expert_data))
+    if origin is not None and origin != (cfg.suite, cfg.split):
+        raise ValueError(
+            f"{expert_data}: expert data of {origin[0]}/{origin[1]}, but the DAgger rounds would drive "
+            f"{cfg.suite}/{cfg.split}; give the data's suite and split"
+        )
     with atomic.hold(run_dir):  # creates it
         log_path = run_dir / "dagger.json"
         log: dict[str, Any] = {"dagger": dataclasses.asdict(cfg), "bc": dataclasses.asdict(bc), "stages": []}

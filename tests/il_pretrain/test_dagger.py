@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from plantrl.il_pretrain.bc import BCConfig
-from plantrl.il_pretrain.collect import collect, read_index
+from plantrl.il_pretrain.collect import collect, read_index, recorded_split
 from plantrl.il_pretrain.dagger import DAggerConfig, train_dagger
 
 
@@ -70,3 +70,15 @@ def test_stage_budgets_add_up_and_bad_configs_are_refused() -> None:
     for bad in ({"steps": 0}, {"epochs": 0}):
         with pytest.raises(ValueError, match="must be >= 1"):
             BCConfig(**bad)  # type: ignore[arg-type]
+
+
+def test_the_rounds_drive_the_suite_the_expert_data_comes_from(tmp_path: Path) -> None:
+    collect("wide", "train", tmp_path / "expert", workers=1, limit=1)
+    assert recorded_split(tmp_path / "expert") == ("wide", "train")
+    with pytest.raises(ValueError, match="holds routes of wide/train, not short/train"):
+        collect("short", "train", tmp_path / "expert", workers=1, limit=1)
+    with pytest.raises(ValueError, match="expert data of wide/train.*drive short/train"):
+        train_dagger(
+            tmp_path / "expert", tmp_path / "run", BCConfig(model_preset="tiny"), DAggerConfig(rounds=0)
+        )
+    assert not (tmp_path / "run").exists()  # refused before anything was written
