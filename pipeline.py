@@ -29,6 +29,7 @@ from plantrl.rl_finetune.finetune_config import FinetuneConfig
 class PipelinePreset:
     collect_routes: int  # from short/train, families interleaved
     model_preset: str
+    path_base: str  # ModelConfig.path_base of the BC model (and so of PPO's)
     bc_budget_min: float  # training minutes over BC and its DAgger rounds
     dagger_rounds: int
     ppo_decisions: int  # PPO env steps
@@ -54,6 +55,10 @@ PIPELINE_PRESETS = {
     "quick": PipelinePreset(
         collect_routes=220,
         model_preset="quick",
+        # this BC scraped InvadingTurn's fence (which no token shows) on every route with
+        # "none", and a slowed ego scrapes it more often; "route_shape" keeps off it, and then
+        # PPO's crash map learns the stop (short/val: DS 77.4 against 74.6, docs/ppo.md)
+        path_base="route_shape",
         bc_budget_min=4.0,
         dagger_rounds=1,
         ppo_decisions=6144,
@@ -70,6 +75,7 @@ PIPELINE_PRESETS = {
     "cpu": PipelinePreset(
         collect_routes=660,
         model_preset="cpu",
+        path_base="none",
         bc_budget_min=30.0,
         dagger_rounds=2,
         ppo_decisions=92_160,
@@ -84,6 +90,7 @@ PIPELINE_PRESETS = {
     "smoke": PipelinePreset(
         collect_routes=11,
         model_preset="tiny",
+        path_base="route_shape",  # quick's, so that the tests cover the override
         bc_budget_min=0.2,
         dagger_rounds=1,
         ppo_decisions=64,
@@ -112,8 +119,8 @@ def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
     data = collect("short", "train", out / "data", workers=p.workers, limit=p.collect_routes)
     _stage(
         2,
-        f"dagger: model preset {p.model_preset} and {p.dagger_rounds} DAgger round(s), "
-        f"{p.bc_budget_min} min of training -> {out / 'bc'}",
+        f"dagger: model preset {p.model_preset} (path base {p.path_base}), "
+        f"{p.dagger_rounds} DAgger round(s), {p.bc_budget_min} min of training -> {out / 'bc'}",
     )
     dagger_cfg = DAggerConfig(
         rounds=p.dagger_rounds,
@@ -121,7 +128,13 @@ def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
         routes=p.collect_routes,
         workers=p.workers,
     )
-    dagger = train_dagger(out / "data", out / "bc", BCConfig(model_preset=p.model_preset), dagger_cfg)
+    dagger = train_dagger(
+        out / "data",
+        out / "bc",
+        BCConfig(model_preset=p.model_preset),
+        dagger_cfg,
+        model_overrides={"path_base": p.path_base},
+    )
     bc = dagger["stages"][-1]["train"]
     runs = f"{len(p.ppo_seeds)} runs at once, their greedy soup" if len(p.ppo_seeds) > 1 else "one run"
     what = "" if p.ppo_train_planner else ", the crash map and the critic only"
@@ -163,7 +176,7 @@ def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
     epochs = sum(st["train"]["epochs"] for st in dagger["stages"])
     preamble = (
         f"Pipeline preset `{preset_name}`: data {data['samples']} samples from {data['kept_routes']} routes; "
-        f"BC `{p.model_preset}` with {p.dagger_rounds} DAgger round(s), "
+        f"BC `{p.model_preset}` (path base `{p.path_base}`) with {p.dagger_rounds} DAgger round(s), "
         f"{epochs:.1f} epochs in all; PPO {ppo['decisions']} decisions "
         f"({ppo['iterations']} iterations), {runs}{what}."
     )

@@ -15,6 +15,8 @@ pytestmark = pytest.mark.slow  # trains every stage
 def test_smoke_pipeline_runs_end_to_end_and_resumes(tmp_path: Path) -> None:
     out = tmp_path / "p"
     result = run_pipeline("smoke", out)
+    bc_model = json.loads((out / "bc" / "round_1" / "config.json").read_text())["model"]
+    assert bc_model["path_base"] == "route_shape"  # the preset's override reached BC
     for driver in ("expert", "lane-follower", "bc", "ppo", "ppo-nomap"):
         summary = json.loads((out / "eval" / driver / "summary.json").read_text())
         assert summary["routes"] == 11 and 0.0 <= summary["ds"] <= 100.0
