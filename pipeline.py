@@ -57,9 +57,9 @@ PIPELINE_PRESETS = {
         model_preset="quick",
         # this BC scraped InvadingTurn's fence (which no token shows) on every route with
         # "none", and a slowed ego scrapes it more often; "route_shape" keeps off it, and then
-        # PPO's crash map learns the stop (short/val: DS 77.4 against 74.6, docs/ppo.md)
+        # PPO's crash map learns the stop (docs/ppo.md, "The crash response in 12 iterations")
         path_base="route_shape",
-        bc_budget_min=4.0,
+        bc_budget_min=3.5,  # with 4 a fresh clone's main job took 14 min 30 s, too close to 15
         dagger_rounds=1,
         ppo_decisions=6144,
         # 12 iterations that also train PlanT move its weights by 0.03 % and flip single routes
