@@ -40,6 +40,9 @@ class PipelinePreset:
     # crash_lr: 12 iterations need every episode's crash and a faster map to learn the stop
     ppo_crash_injection: float
     ppo_crash_lr: float
+    # FinetuneConfig.critic_warmup_iters: the iterations the actor (here the crash map) waits
+    # for the fresh critic
+    ppo_critic_warmup_iters: int
     eval_routes: int | None  # from short/test; None = all 209
     probe_seeds: int | None  # probe seeds per probe; None = all 5
     workers: int = 2
@@ -69,6 +72,9 @@ PIPELINE_PRESETS = {
         ppo_eval_every=0,
         ppo_crash_injection=1.0,
         ppo_crash_lr=1.0,
+        # after a 5-iteration warm-up the 7 left learned the stop from 2 of 3 seeds; after 2,
+        # the 10 left learned it from every seed and BC tried (docs/ppo.md)
+        ppo_critic_warmup_iters=2,
         eval_routes=66,  # 6 per family
         probe_seeds=2,
     ),
@@ -83,6 +89,7 @@ PIPELINE_PRESETS = {
         ppo_eval_every=15,
         ppo_crash_injection=0.5,
         ppo_crash_lr=0.5,
+        ppo_critic_warmup_iters=5,
         eval_routes=None,
         probe_seeds=None,
         ppo_seeds=(10, 11, 12),
@@ -98,6 +105,7 @@ PIPELINE_PRESETS = {
         ppo_eval_every=0,
         ppo_crash_injection=1.0,
         ppo_crash_lr=1.0,
+        ppo_critic_warmup_iters=2,
         eval_routes=11,
         probe_seeds=1,
         ppo_n_steps=32,
@@ -148,6 +156,7 @@ def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
         train_planner=p.ppo_train_planner,
         crash_injection=p.ppo_crash_injection,
         crash_lr=p.ppo_crash_lr,
+        critic_warmup_iters=p.ppo_critic_warmup_iters,
     )
     ppo = finetune(out / "bc", out / "ppo", ppo_cfg)
     summaries = {}
