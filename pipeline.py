@@ -31,6 +31,9 @@ class PipelinePreset:
     model_preset: str
     path_base: str  # ModelConfig.path_base of the BC model (and so of PPO's)
     bc_budget_min: float  # training minutes over BC and its DAgger rounds
+    # optimizer steps per stage (BC, then each round) instead of the budget (): a timed budget
+    # rounds to whole epochs, so one command trained 337 or 670 steps in its round
+    bc_stage_steps: tuple[int, ...]
     dagger_rounds: int
     ppo_decisions: int  # PPO env steps
     # false: PPO trains the crash map and the critic only, PlanT's weights stay (FinetuneConfig)
@@ -62,7 +65,8 @@ PIPELINE_PRESETS = {
         # "none", and a slowed ego scrapes it more often; "route_shape" keeps off it, and then
         # PPO's crash map learns the stop (docs/ppo.md, "The crash response in 12 iterations")
         path_base="route_shape",
-        bc_budget_min=3.5,  # with 4 a fresh clone's main job took 14 min 30 s, too close to 15
+        bc_budget_min=3.5,  # not used: the steps are fixed
+        bc_stage_steps=(444, 670),  # 3.3 min here; a 4-min budget made the main job 14 min 30 s
         dagger_rounds=1,
         ppo_decisions=6144,
         # 12 iterations that also train PlanT move its weights by 0.03 % and flip single routes
@@ -83,6 +87,7 @@ PIPELINE_PRESETS = {
         model_preset="cpu",
         path_base="none",
         bc_budget_min=30.0,
+        bc_stage_steps=(),
         dagger_rounds=2,
         ppo_decisions=92_160,
         ppo_train_planner=True,
@@ -99,6 +104,7 @@ PIPELINE_PRESETS = {
         model_preset="tiny",
         path_base="route_shape",  # quick's, so that the tests cover the override
         bc_budget_min=0.2,
+        bc_stage_steps=(),
         dagger_rounds=1,
         ppo_decisions=64,
         ppo_train_planner=True,  # so that the tests reach the ppo-nomap row
@@ -125,14 +131,20 @@ def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
     out = Path(out)
     _stage(1, f"collect: expert data on {p.collect_routes} short/train routes -> {out / 'data'}")
     data = collect("short", "train", out / "data", workers=p.workers, limit=p.collect_routes)
+    training = (
+        f"{', '.join(map(str, p.bc_stage_steps))} optimizer steps"
+        if p.bc_stage_steps
+        else f"{p.bc_budget_min} min of training"
+    )
     _stage(
         2,
         f"dagger: model preset {p.model_preset} (path base {p.path_base}), "
-        f"{p.dagger_rounds} DAgger round(s), {p.bc_budget_min} min of training -> {out / 'bc'}",
+        f"{p.dagger_rounds} DAgger round(s), {training} -> {out / 'bc'}",
     )
     dagger_cfg = DAggerConfig(
         rounds=p.dagger_rounds,
         budget_min=p.bc_budget_min,
+        stage_steps=p.bc_stage_steps,
         routes=p.collect_routes,
         workers=p.workers,
     )
