@@ -35,6 +35,7 @@ class PipelinePreset:
     # rounds to whole epochs, so one command trained 337 or 670 steps in its round
     bc_stage_steps: tuple[int, ...]
     dagger_rounds: int
+    dagger_routes: int  # short/train routes the learner drives per round (the first of the data's)
     ppo_decisions: int  # PPO env steps
     # false: PPO trains the crash map and the critic only, PlanT's weights stay (FinetuneConfig)
     ppo_train_planner: bool
@@ -66,8 +67,10 @@ PIPELINE_PRESETS = {
         # PPO's crash map learns the stop (docs/ppo.md, "The crash response in 12 iterations")
         path_base="route_shape",
         bc_budget_min=3.5,  # not used: the steps are fixed
-        bc_stage_steps=(444, 670),  # 3.3 min here; a 4-min budget made the main job 14 min 30 s
+        # with 670 steps after 220 routes driven the main job took 15 min 20 s
+        bc_stage_steps=(444, 560),
         dagger_rounds=1,
+        dagger_routes=110,  # 10 per family
         ppo_decisions=6144,
         # 12 iterations that also train PlanT move its weights by 0.03 % and flip single routes
         # either way (short/val: DS -0.5 [-3.6, +2.8] against BC, held -0.1 [-0.7, +0.2]);
@@ -89,6 +92,7 @@ PIPELINE_PRESETS = {
         bc_budget_min=30.0,
         bc_stage_steps=(),
         dagger_rounds=2,
+        dagger_routes=660,
         ppo_decisions=92_160,
         ppo_train_planner=True,
         ppo_eval_every=15,
@@ -106,6 +110,7 @@ PIPELINE_PRESETS = {
         bc_budget_min=0.2,
         bc_stage_steps=(),
         dagger_rounds=1,
+        dagger_routes=11,
         ppo_decisions=64,
         ppo_train_planner=True,  # so that the tests reach the ppo-nomap row
         ppo_eval_every=0,
@@ -145,7 +150,7 @@ def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
         rounds=p.dagger_rounds,
         budget_min=p.bc_budget_min,
         stage_steps=p.bc_stage_steps,
-        routes=p.collect_routes,
+        routes=p.dagger_routes,
         workers=p.workers,
     )
     dagger = train_dagger(
