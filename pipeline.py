@@ -32,7 +32,7 @@ class PipelinePreset:
     path_base: str  # ModelConfig.path_base of the BC model (and so of PPO's)
     bc_budget_min: float  # training minutes over BC and its DAgger rounds
     # optimizer steps per stage (BC, then each round) instead of the budget (): a timed budget
-    # rounds to whole epochs, so one command trained 337 or 670 steps in its round
+    # rounds to whole epochs, so the same command's step counts, and its model, vary by run
     bc_stage_steps: tuple[int, ...]
     dagger_rounds: int
     dagger_routes: int  # short/train routes the learner drives per round (the first of the data's)
@@ -67,7 +67,7 @@ PIPELINE_PRESETS = {
         # PPO's crash map learns the stop (docs/ppo.md, "The crash response in 12 iterations")
         path_base="route_shape",
         bc_budget_min=3.5,  # not used: the steps are fixed
-        # with 670 steps after 220 routes driven the main job took 15 min 20 s
+        # about 3 min of training here, which keeps the main job (13 min) clear of 15
         bc_stage_steps=(444, 560),
         dagger_rounds=1,
         dagger_routes=110,  # 10 per family
@@ -79,8 +79,8 @@ PIPELINE_PRESETS = {
         ppo_eval_every=0,
         ppo_crash_injection=1.0,
         ppo_crash_lr=1.0,
-        # after a 5-iteration warm-up the 7 left learned the stop from 2 of 3 seeds; after 2,
-        # the 10 left learned it from every seed and BC tried (docs/ppo.md)
+        # with a 2-iteration warm-up the 10 left learned the stop in 8 of 9 runs from three BC
+        # models, with 5 in 3 of 5 (docs/ppo.md, "The critic warm-up in 12 iterations")
         ppo_critic_warmup_iters=2,
         eval_routes=66,  # 6 per family
         probe_seeds=2,
