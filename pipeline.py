@@ -79,7 +79,7 @@ PIPELINE_PRESETS = {
         ppo_eval_every=0,
         ppo_crash_injection=1.0,
         ppo_crash_lr=1.0,
-        # with a 2-iteration warm-up the 10 left learned the stop in 8 of 9 runs from three BC
+        # with a 2-iteration warm-up the 10 left learned the stop in 11 of 12 runs from four BC
         # models, with 5 in 3 of 5 (docs/ppo.md, "The critic warm-up in 12 iterations")
         ppo_critic_warmup_iters=2,
         eval_routes=66,  # 6 per family
