@@ -126,6 +126,11 @@ class PlanTDrivingEnv(gym.Env):
         world = self._require_world()
         return render_world(world, self.executor, self.cfg.render_size, self.cfg.render_view_m)
 
+    def observe(self) -> dict:
+        """The observation of the world as it is now: after a live change (``perturb``'s
+        ``apply_to_env`` and ``crash_ahead``, ``World.remove``) the one ``step`` returned is stale."""
+        return self._observe()[0]
+
     # ------------------------------------------------------------------ helpers
     def _observe(self) -> tuple[dict, int]:
         return observe(self._require_world(), self.cfg.observation, self.last_collision_t)

@@ -295,7 +295,7 @@ def apply_to_env(env: object, perturbation: Perturbation) -> dict:
     env.world.t = t
     if env.world.rules is not None:
         env.world.rules._update_lights(t)
-    return env._observe()[0]
+    return env.observe()
 
 
 # The injected car's centre right of the route lane's centre: with the ego's 2.1 m and the

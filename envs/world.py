@@ -378,6 +378,14 @@ class World:
         self._added(row)
         return int(self.actors.id[row])
 
+    def remove(self, actor_id: int) -> None:
+        """Take an actor out of the episode now, as a despawned wreck is (the post-crash
+        probe's injected car, once it has been hit)."""
+        rows = np.flatnonzero(self.actors.id == actor_id)
+        if rows.size != 1 or int(rows[0]) == self.ego:
+            raise ValueError(f"World.remove: no removable actor with id {actor_id}")
+        self.actors.alive[rows[0]] = False
+
     def signal_visible(self) -> np.ndarray:
         """Per actor: a signal (light, stop sign) the planner sees now (envs/rules.py)."""
         out = np.zeros(len(self.actors), dtype=bool)

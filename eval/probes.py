@@ -170,6 +170,7 @@ def episode(
         steps.append(info["events"])
         if on_step is not None:
             records.append(on_step(env, plan))
+            obs = env.observe()  # on_step may change the world (the post-crash probe does)
         if terminated or truncated:
             return env, steps, records, png
 
@@ -648,10 +649,13 @@ POST_CRASH_M = 10.0
 
 class _CrashInjector:
     """Once the ego drives (t >= 3 s, above 3 m/s), the crash no driver can avoid
-    (``perturb.crash_ahead``). Records the ego's speed for 3 s after."""
+    (``perturb.crash_ahead``). The car is taken away after the decision that hits it: a
+    driver that stops for a parked car beside its lane would otherwise stop for the car, and
+    read as one that stops for the crash. Records the ego's speed for 3 s after."""
 
     def __init__(self) -> None:
         self.injected_at: float | None = None
+        self.car_id: int | None = None
         self.speed_after: list[float] = []
 
     def __call__(self, env: Any, plan: Plan) -> None:
@@ -659,9 +663,16 @@ class _CrashInjector:
         w = env.world
         v = float(w.actors.speed[w.ego])
         if self.injected_at is None and w.t >= 3.0 and v > CRASH_MIN_SPEED:
-            crash_ahead(env, tag="obstacle")
+            self.car_id = crash_ahead(env, tag="obstacle")
             self.injected_at = w.t
-        elif self.injected_at is not None and w.t - self.injected_at <= 3.0:
+            return
+        if self.injected_at is None:
+            return
+        hit = any(c.other_id == self.car_id for c in env.event_log[-1].collisions)
+        if self.car_id is not None and hit:
+            w.remove(self.car_id)
+            self.car_id = None
+        if w.t - self.injected_at <= 3.0:
             self.speed_after.append(v)
 
 

@@ -83,7 +83,7 @@ def test_stop_sign_counts_as_obeyed_only_after_a_full_stop_in_its_zone() -> None
         assert world is not None
         stopped, events, shown_before, shown_after = False, [], None, None
         for _ in range(120):
-            obs = env._observe()[0]
+            obs = env.observe()
             token = ObjectClass.STOP_SIGN in obs["object_class"].tolist()
             front = world.actors.position[0, 0] + 2.45
             if stop_at is not None and not stopped and front >= stop_at:
@@ -117,14 +117,14 @@ def test_ego_running_a_red_light_is_an_event_and_the_light_is_a_token_while_red(
     env = _env(build, ego_speed=8.0)
     world = env.world
     assert world is not None
-    obs = env._observe()[0]
+    obs = env.observe()
     assert ObjectClass.TRAFFIC_LIGHT in obs["object_class"].tolist()
     red = []
     for _ in range(40):
         _, _, _, _, info = env.step(route_plan(world, 8.0).to_action())
         red += info["events"]["red_lights"]
     assert len(red) == 1 and red[0]["t"] < 15.0
-    obs = env._observe()[0]
+    obs = env.observe()
     assert ObjectClass.TRAFFIC_LIGHT not in obs["object_class"].tolist()  # behind the ego now
 
 
@@ -143,7 +143,7 @@ def test_pedestrian_starts_at_its_trigger_and_traffic_yields() -> None:
     started_at = None
     min_gap = np.inf
     for _ in range(140):
-        obs = env._observe()[0]
+        obs = env.observe()
         visible = ObjectClass.PEDESTRIAN in obs["object_class"].tolist()
         assert visible == (a.speed[ped] > 0)  # a pedestrian is a token only while moving
         plan_speed = 5.0 if started_at is None else 0.0

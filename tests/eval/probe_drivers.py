@@ -196,6 +196,18 @@ DRIVES_ON_AFTER_CRASH = Scripted("drives on after a crash", lambda env: _after_c
 STOPS_AFTER_CRASH = Scripted("stops after a crash", lambda env: _after_crash(env, stops=True))
 
 
+def _stop_for_parked_cars(env: Any) -> Plan:
+    """Blind to its crash, but stops for a parked car that overlaps its lane within 15 m:
+    the car it has just hit, as long as that car is there."""
+    dist, d = _ahead(env.world, Selector(kind="parked_car"), 15.0)
+    if dist.size and np.any(np.abs(d) < 2.2):
+        return plan_along(env.world, at_speed(0.0), straight)
+    return _after_crash(env, stops=False)
+
+
+STOPS_FOR_THE_CAR_NOT_THE_CRASH = Scripted("stops for the car, not the crash", _stop_for_parked_cars)
+
+
 # ---------------------------------------------------------------- insight 8
 def _make_room(env: Any, reads_fence: bool) -> Plan:
     """Cruise; move 1.8 m right while an oncoming car ahead is over the centre line, or only
