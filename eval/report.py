@@ -4,9 +4,10 @@ Inputs: evaluation folders (``plantrl evaluate --out``: ``summary.json`` + ``rou
 named by their folder (``expert``, ``lane-follower``, ``bc``, ``ppo`` in a pipeline), and a
 probe folder (``plantrl probe --out``). The page holds:
 
-- the suite table per driver (DS, RC, IS, NDS, SR, collisions per km by class, post-crash
-  distance) and the paired DS difference of every driver against the baseline (the IL
-  policy, ``bc``, when present) with its 95 % bootstrap interval;
+- per suite and split the folders record (one section each; folders of several suites give
+  several), the table per driver (DS, RC, IS, NDS, SR, collisions per km by class,
+  post-crash distance) and the paired DS difference of every driver against the baseline
+  of that section (the IL policy, ``bc``, when present) with its 95 % bootstrap interval;
 - DS per family, drivers side by side;
 - the probes: question, headline definition, the headline per driver, the plot and frames,
   and a verdict per insight stated from the numbers: does the IL policy show the paper's
@@ -59,20 +60,38 @@ def _paired(a: dict[tuple[str, int], float], b: dict[tuple[str, int], float]) ->
     return f"{p['mean_diff']:+.1f} [{p['ci_low']:+.1f}, {p['ci_high']:+.1f}] ({p['pairs']} routes)"
 
 
+def _read_summary(eval_dir: Path) -> dict[str, Any]:
+    path = Path(eval_dir) / "summary.json"
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no evaluation there (run plantrl evaluate --out {eval_dir})")
+    return json.loads(path.read_text())
+
+
+def by_suite(eval_dirs: list[Path]) -> dict[str, list[Path]]:
+    """Evaluation folders grouped by the ``suite/split`` their summaries record, in the order
+    given: routes are paired only within one group."""
+    groups: dict[str, list[Path]] = {}
+    for d in eval_dirs:
+        s = _read_summary(d)
+        key = f"{s.get('suite', '?')}/{s.get('split', '?')}"
+        if any(Path(d).name == Path(o).name for o in groups.get(key, [])):
+            raise ValueError(f"{d}: two {key} evaluation folders are named {Path(d).name!r}; rename one")
+        groups.setdefault(key, []).append(Path(d))
+    return groups
+
+
 def suite_section(eval_dirs: list[Path], baseline: str | None) -> list[str]:
-    """The suite table per driver, then one per family, each with paired DS intervals."""
+    """The suite table per driver, then one per family, each with paired DS intervals
+    (folders of one suite and split)."""
     summaries, route_ds = {}, {}
     for d in eval_dirs:
-        path = Path(d) / "summary.json"
-        if not path.exists():
-            raise FileNotFoundError(f"{path}: no evaluation there (run plantrl evaluate --out {d})")
         name = Path(d).name
-        summaries[name] = json.loads(path.read_text())
+        summaries[name] = _read_summary(d)
         route_ds[name] = {(r["scenario"], r["seed"]): r for r in read_routes(Path(d) / "routes.jsonl")}
     names = list(summaries)
     base = baseline or ("bc" if "bc" in names else names[0])
     if base not in names:
-        raise ValueError(f"--baseline {base!r} is none of {names}")
+        raise ValueError(f"--baseline {base!r} is none of {names} ({[str(d) for d in eval_dirs]})")
 
     def ds_of(name: str, family: str | None = None) -> dict[tuple[str, int], float]:
         return {k: float(r["ds"]) for k, r in route_ds[name].items() if family in (None, r["family"])}
@@ -248,7 +267,8 @@ def write_report(
     lines = ["# plantrl report: expert, IL and RL side by side", ""]
     if preamble:
         lines += [preamble, ""]
-    lines += suite_section(eval_dirs, baseline)
+    for group in by_suite(eval_dirs).values():
+        lines += suite_section(group, baseline)
     if probe_dir is not None:
         lines += probes_section(probe_dir, out.parent)
     return atomic.write_text(out, "\n".join(lines) + "\n")
