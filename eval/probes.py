@@ -668,8 +668,7 @@ class _CrashInjector:
             return
         if self.injected_at is None:
             return
-        hit = any(c.other_id == self.car_id for c in env.event_log[-1].collisions)
-        if self.car_id is not None and hit:
+        if self.car_id is not None and any(c.other_id == self.car_id for c in env.event_log[-1].collisions):
             w.remove(self.car_id)
             self.car_id = None
         if w.t - self.injected_at <= 3.0:

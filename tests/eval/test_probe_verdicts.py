@@ -50,7 +50,7 @@ def test_the_headline_separates_the_shortcut_and_the_lane_follower_is_inconclusi
 
 def test_a_driver_that_stops_for_the_car_it_hit_but_not_for_the_crash_shows_the_shortcut() -> None:
     """The injected car is taken away once hit, so stopping for the car is no stop for the
-    crash: with the car left standing this driver would stop within a metre or two."""
+    crash: with the car left standing this driver stops within 5 m of the impact."""
     probe = PROBES["post_crash"]
     reading = _reading("post_crash", pd.STOPS_FOR_THE_CAR_NOT_THE_CRASH, probe_seeds(1))
     assert reading["crashed_share"] == 1.0, reading
