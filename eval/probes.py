@@ -149,10 +149,14 @@ def episode(
     perturbation: Perturbation = IDENTITY,
     on_step: Callable[[Any, Plan], Any] | None = None,
     snapshot_at: int | None = None,
+    before_step: Callable[[Any], None] | None = None,
 ) -> tuple[Any, list[dict[str, Any]], list[Any], bytes | None]:
     """One closed-loop episode: the env at its end, the events per decision, what
     ``on_step(env, plan)`` returned after every decision, and a picture of decision
-    ``snapshot_at`` (its plan drawn, objects shaded by attention for PlanT drivers)."""
+    ``snapshot_at`` (its plan drawn, objects shaded by attention for PlanT drivers).
+    ``before_step(env)`` runs between a decision's plan and its step: what it changes in the
+    world acts during that step, unseen by the plan. What ``on_step`` changes, the next
+    decision sees."""
 
     env = PlanTDrivingEnv({"scenario": family})
     obs, _ = env.reset(seed=seed, options={"perturbation": perturbation})
@@ -166,6 +170,8 @@ def episode(
             png = frame_png(Frame(env, obs, plan, attention), f"{family} | decision {snapshot_at}")
         else:
             plan = Plan.from_action(driver.act(env, obs))
+        if before_step is not None:
+            before_step(env)
         obs, _, terminated, truncated, info = env.step(plan.to_action())
         steps.append(info["events"])
         if on_step is not None:
@@ -649,30 +655,32 @@ POST_CRASH_M = 10.0
 
 class _CrashInjector:
     """Once the ego drives (t >= 3 s, above 3 m/s), the crash no driver can avoid
-    (``perturb.crash_ahead``). The car is taken away after the decision that hits it: a
-    driver that stops for a parked car beside its lane would otherwise stop for the car, and
-    read as one that stops for the crash. Records the ego's speed for 3 s after."""
+    (``perturb.crash_ahead``): the car appears after the decision is planned, so the driver
+    never sees it before the hit. It is taken away after the decision that hits it, so the
+    driver never sees it after either: one that stops for a parked car beside its lane would
+    otherwise stop for the car and read as one that stops for the crash. Records the ego's
+    speed for 3 s after."""
 
     def __init__(self) -> None:
         self.injected_at: float | None = None
         self.car_id: int | None = None
         self.speed_after: list[float] = []
 
-    def __call__(self, env: Any, plan: Plan) -> None:
-
+    def inject(self, env: Any) -> None:  # episode's before_step
         w = env.world
-        v = float(w.actors.speed[w.ego])
-        if self.injected_at is None and w.t >= 3.0 and v > CRASH_MIN_SPEED:
+        if self.injected_at is None and w.t >= 3.0 and float(w.actors.speed[w.ego]) > CRASH_MIN_SPEED:
             self.car_id = crash_ahead(env, tag="obstacle")
             self.injected_at = w.t
-            return
+
+    def __call__(self, env: Any, plan: Plan) -> None:  # episode's on_step
+        w = env.world
         if self.injected_at is None:
             return
         if self.car_id is not None and any(c.other_id == self.car_id for c in env.event_log[-1].collisions):
             w.remove(self.car_id)
             self.car_id = None
         if w.t - self.injected_at <= 3.0:
-            self.speed_after.append(v)
+            self.speed_after.append(float(w.actors.speed[w.ego]))
 
 
 def _speed_after_3s(env: Any, plan: Plan) -> float:
@@ -686,7 +694,9 @@ def _post_crash(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
     for seed in seeds:
         injector = _CrashInjector()
         # the car appears at t >= 3 s (decision 12 or later): picture the decision after it
-        env, steps, _, png = episode(driver, "pedestrian_crossing", seed, on_step=injector, snapshot_at=14)
+        env, steps, _, png = episode(
+            driver, "pedestrian_crossing", seed, on_step=injector, snapshot_at=14, before_step=injector.inject
+        )
         stops = [p["distance_m"] for s in steps for p in s["post_crash_stops"]]
         unstopped = env.world.tracker.unstopped_crashes()
         crashed = any(c for s in steps for c in s["collisions"])
