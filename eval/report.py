@@ -67,31 +67,31 @@ def _read_summary(eval_dir: Path) -> dict[str, Any]:
     return json.loads(path.read_text())
 
 
-def by_suite(eval_dirs: list[Path]) -> dict[str, list[Path]]:
-    """Evaluation folders grouped by the ``suite/split`` their summaries record, in the order
-    given: routes are paired only within one group."""
-    groups: dict[str, list[Path]] = {}
-    for d in eval_dirs:
+def by_suite(eval_dirs: list[Path]) -> dict[str, dict[Path, dict[str, Any]]]:
+    """Evaluation folders and their summaries, grouped by the ``suite/split`` the summaries
+    record, in the order given: routes are paired only within one group."""
+    groups: dict[str, dict[Path, dict[str, Any]]] = {}
+    for d in map(Path, eval_dirs):
         s = _read_summary(d)
         key = f"{s.get('suite', '?')}/{s.get('split', '?')}"
-        if any(Path(d).name == Path(o).name for o in groups.get(key, [])):
-            raise ValueError(f"{d}: two {key} evaluation folders are named {Path(d).name!r}; rename one")
-        groups.setdefault(key, []).append(Path(d))
+        group = groups.setdefault(key, {})
+        if any(d.name == o.name for o in group):
+            raise ValueError(f"{d}: two {key} evaluation folders are named {d.name!r}; rename one")
+        group[d] = s
     return groups
 
 
-def suite_section(eval_dirs: list[Path], baseline: str | None) -> list[str]:
+def suite_section(group: dict[Path, dict[str, Any]], baseline: str | None) -> list[str]:
     """The suite table per driver, then one per family, each with paired DS intervals
-    (folders of one suite and split)."""
+    (folders of one suite and split, with their summaries: ``by_suite``)."""
     summaries, route_ds = {}, {}
-    for d in eval_dirs:
-        name = Path(d).name
-        summaries[name] = _read_summary(d)
-        route_ds[name] = {(r["scenario"], r["seed"]): r for r in read_routes(Path(d) / "routes.jsonl")}
+    for d, summary in group.items():
+        summaries[d.name] = summary
+        route_ds[d.name] = {(r["scenario"], r["seed"]): r for r in read_routes(d / "routes.jsonl")}
     names = list(summaries)
     base = baseline or ("bc" if "bc" in names else names[0])
     if base not in names:
-        raise ValueError(f"--baseline {base!r} is none of {names} ({[str(d) for d in eval_dirs]})")
+        raise ValueError(f"--baseline {base!r} is none of {names} ({[str(d) for d in group]})")
 
     def ds_of(name: str, family: str | None = None) -> dict[tuple[str, int], float]:
         return {k: float(r["ds"]) for k, r in route_ds[name].items() if family in (None, r["family"])}
