@@ -95,7 +95,7 @@ def test_train_bc_writes_a_run_and_resumes_on_the_same_curve_after_a_kill(
         "32",
     ]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 120
+    deadline = time.time() + 600  # only stops a hung command; a loaded machine starts slowly
     while not (run / "state.pt").exists() and time.time() < deadline:
         time.sleep(0.02)
     os.kill(proc.pid, signal.SIGKILL)

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -81,10 +80,12 @@ def test_a_killed_collection_resumes_without_loss_or_duplicates(
     else:
         cmd += ["--workers", "1"]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
-    deadline = time.time() + 60
-    while _index_routes(killed) < 2 and time.time() < deadline:
+    # the deadline only stops a hung command: on a loaded 2-core machine Ray's start and the
+    # first two routes took over a minute
+    deadline = time.time() + 600
+    while _index_routes(killed) < 2 and time.time() < deadline and proc.poll() is None:
         time.sleep(0.05)
-    os.kill(proc.pid, signal.SIGKILL)
+    proc.kill()  # SIGKILL; nothing if it already ended
     proc.wait()
     done_before = _index_routes(killed)
     assert 2 <= done_before < 6, "the kill must land mid-collection"

@@ -213,7 +213,7 @@ def test_runs_end_with_their_parent_however_it_is_killed(tiny_plant_run: Path, t
         [sys.executable, "-c", KILLED_PARENT, str(tiny_plant_run), str(out), repr(TWO_RUNS)]
     )
     locks = [member_folder(out, s) / ".lock" for s in (0, 1)]
-    deadline = time.monotonic() + 120
+    deadline = time.monotonic() + 600  # only stops a hung start; a loaded machine starts slowly
     try:  # each run writes its pid into its folder's lock once it has started
         while not all(p.exists() and p.read_text().strip() for p in locks):
             assert parent.poll() is None and time.monotonic() < deadline, "the runs did not start"
