@@ -1,9 +1,12 @@
-"""Shared fixtures: an untrained tiny PlanT run folder, and one local Ray instance."""
+"""Shared fixtures: an untrained tiny PlanT run folder, one local Ray instance, and a poll for
+the tests that kill a command mid-run."""
 
 from __future__ import annotations
 
 import os
-from collections.abc import Iterator
+import subprocess
+import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
@@ -41,3 +44,29 @@ def ray_address() -> Iterator[str]:
         )
     yield ray.get_runtime_context().gcs_address
     ray.shutdown()
+
+
+# The deadline only stops a hung command: on a loaded 2-core machine Ray's start and a
+# command's first routes took over a minute.
+STARTUP_TIMEOUT_S = 600.0
+
+
+@pytest.fixture
+def wait_for() -> Callable[..., bool]:
+    """``wait_for(condition, proc=None, timeout_s=STARTUP_TIMEOUT_S, poll_s=0.05)``: polls
+    ``condition()`` until it holds (True), or until ``proc`` has ended or the time is up (False)."""
+
+    def wait(
+        condition: Callable[[], bool],
+        proc: subprocess.Popen | None = None,
+        timeout_s: float = STARTUP_TIMEOUT_S,
+        poll_s: float = 0.05,
+    ) -> bool:
+        deadline = time.monotonic() + timeout_s
+        while not condition():
+            if (proc is not None and proc.poll() is not None) or time.monotonic() >= deadline:
+                return False
+            time.sleep(poll_s)
+        return True
+
+    return wait

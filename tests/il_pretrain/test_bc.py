@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -65,13 +66,10 @@ def test_a_few_steps_lower_the_loss(dataset: Path) -> None:
 
 @pytest.mark.slow
 def test_train_bc_writes_a_run_and_resumes_on_the_same_curve_after_a_kill(
-    dataset: Path, tmp_path: Path
+    dataset: Path, tmp_path: Path, wait_for: Callable[..., bool]
 ) -> None:
-    import os
-    import signal
     import subprocess
     import sys
-    import time
 
     cfg = BCConfig(model_preset="tiny", epochs=6, batch_size=32)
     full = train_bc(dataset, tmp_path / "full", cfg)
@@ -95,10 +93,8 @@ def test_train_bc_writes_a_run_and_resumes_on_the_same_curve_after_a_kill(
         "32",
     ]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 600  # only stops a hung command; a loaded machine starts slowly
-    while not (run / "state.pt").exists() and time.time() < deadline:
-        time.sleep(0.02)
-    os.kill(proc.pid, signal.SIGKILL)
+    wait_for((run / "state.pt").exists, proc, poll_s=0.02)
+    proc.kill()  # SIGKILL
     proc.wait()
     killed_at = torch.load(run / "state.pt", weights_only=False)["step"]
     assert 0 < killed_at < full["steps"], "the kill must land mid-run"

@@ -6,7 +6,7 @@ import json
 import os
 import subprocess
 import sys
-import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -67,7 +67,7 @@ def _index_routes(d: Path) -> int:
 @pytest.mark.slow
 @pytest.mark.parametrize("backend", ["local", "ray"])
 def test_a_killed_collection_resumes_without_loss_or_duplicates(
-    tmp_path: Path, backend: str, request: pytest.FixtureRequest
+    tmp_path: Path, backend: str, request: pytest.FixtureRequest, wait_for: Callable[..., bool]
 ) -> None:
     fresh = collect("short", "train", tmp_path / "fresh", workers=1, limit=6)
     killed = tmp_path / "killed"
@@ -80,11 +80,7 @@ def test_a_killed_collection_resumes_without_loss_or_duplicates(
     else:
         cmd += ["--workers", "1"]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
-    # the deadline only stops a hung command: on a loaded 2-core machine Ray's start and the
-    # first two routes took over a minute
-    deadline = time.time() + 600
-    while _index_routes(killed) < 2 and time.time() < deadline and proc.poll() is None:
-        time.sleep(0.05)
+    wait_for(lambda: _index_routes(killed) >= 2, proc)
     proc.kill()  # SIGKILL; nothing if it already ended
     proc.wait()
     done_before = _index_routes(killed)

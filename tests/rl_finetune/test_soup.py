@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -201,28 +202,28 @@ finetune(Path(sys.argv[1]), Path(sys.argv[2]), cfg, progress_bar=False)
 
 
 @pytest.mark.slow
-def test_runs_end_with_their_parent_however_it_is_killed(tiny_plant_run: Path, tmp_path: Path) -> None:
+def test_runs_end_with_their_parent_however_it_is_killed(
+    tiny_plant_run: Path, tmp_path: Path, wait_for: Callable[..., bool]
+) -> None:
     import os
     import signal
     import subprocess
     import sys
-    import time
 
     out = tmp_path / "ppo"
     parent = subprocess.Popen(
         [sys.executable, "-c", KILLED_PARENT, str(tiny_plant_run), str(out), repr(TWO_RUNS)]
     )
     locks = [member_folder(out, s) / ".lock" for s in (0, 1)]
-    deadline = time.monotonic() + 600  # only stops a hung start; a loaded machine starts slowly
     try:  # each run writes its pid into its folder's lock once it has started
-        while not all(p.exists() and p.read_text().strip() for p in locks):
-            assert parent.poll() is None and time.monotonic() < deadline, "the runs did not start"
-            time.sleep(0.2)
+        started = wait_for(
+            lambda: all(p.exists() and p.read_text().strip() for p in locks), parent, poll_s=0.2
+        )
+        assert started, "the runs did not start"
     finally:
         parent.send_signal(signal.SIGKILL)
         parent.wait()
     pids = [int(p.read_text()) for p in locks]
-    deadline = time.monotonic() + 30
 
     def alive(pid: int) -> bool:
         try:
@@ -231,6 +232,5 @@ def test_runs_end_with_their_parent_however_it_is_killed(tiny_plant_run: Path, t
             return False
         return True
 
-    while any(alive(pid) for pid in pids) and time.monotonic() < deadline:
-        time.sleep(0.2)
-    assert not any(alive(pid) for pid in pids), "a run trained on after its parent was killed"
+    gone = wait_for(lambda: not any(alive(pid) for pid in pids), timeout_s=30, poll_s=0.2)
+    assert gone, "a run trained on after its parent was killed"
