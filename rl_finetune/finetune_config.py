@@ -78,6 +78,9 @@ class FinetuneConfig:
     # the share of training episodes given one crash no driver avoids (suite_env.CrashInjection):
     # the policy's own crashes are few, so what follows one is seen in few rollouts
     crash_injection: float = 0.5
+    # the share of training episodes that start 10 to 40 m before the route's obstacle with the
+    # ego turned up to 30 degrees either way (suite_env.PoseInjection); 0, as measured once only
+    pose_injection: float = 0.0
     eval_every: int = 15  # iterations between validation evaluations (0: never); 12 in a default run
     eval_routes: int = 22  # the first routes of the eval split: 2 per short family
     eval_workers: int = 2
@@ -118,8 +121,9 @@ class FinetuneConfig:
             raise ValueError(
                 f"FinetuneConfig.critic_token must be one of {CRITIC_TOKENS}, got {self.critic_token!r}"
             )
-        if not 0.0 <= self.crash_injection <= 1.0:
-            raise ValueError(f"FinetuneConfig.crash_injection must be in [0, 1], got {self.crash_injection}")
+        for name in ("crash_injection", "pose_injection"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"FinetuneConfig.{name} must be in [0, 1], got {getattr(self, name)}")
         if self.split == "probe" or self.eval_split == "probe":
             raise ValueError("probe seeds are for the insight probes only")
         if (self.isolate_crash_rows or self.crash_baseline) and not self.crash_response:

@@ -298,7 +298,15 @@ def evaluate_policy_file(
 def make_vec_env(cfg: FinetuneConfig) -> VecEnv:
     def factory(i: int):
         return lambda: Monitor(
-            make_env(cfg.suite, cfg.split, cfg.seed * 1000 + i, cfg.reward, cfg.gamma, cfg.crash_injection)
+            make_env(
+                cfg.suite,
+                cfg.split,
+                cfg.seed * 1000 + i,
+                cfg.reward,
+                cfg.gamma,
+                cfg.crash_injection,
+                cfg.pose_injection,
+            )
         )
 
     fns = [factory(i) for i in range(cfg.n_envs)]

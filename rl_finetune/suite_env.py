@@ -5,8 +5,10 @@ on after a collision (the base env never ends one there).
 
 ``CrashInjection`` gives a share of the training episodes one crash that no driver avoids
 (``perturb.crash_ahead``), at a random time: the policy's own crashes are too rare for PPO
-to learn what to do after one. Train seeds only: the env refuses probe seeds, and the
-evaluation during training runs its own envs without it."""
+to learn what to do after one. ``PoseInjection`` starts a share of the episodes close
+before the route's obstacle with the ego rotated, where every packaged start is aligned and
+70 m or more before it. Train seeds only: the env refuses probe seeds, and the evaluation
+during training runs its own envs without either."""
 
 from __future__ import annotations
 
@@ -16,7 +18,15 @@ import gymnasium as gym
 import numpy as np
 
 from plantrl.envs.env import PlanTDrivingEnv
-from plantrl.envs.perturb import CRASH_MIN_SPEED, crash_ahead
+from plantrl.envs.perturb import (
+    CRASH_MIN_SPEED,
+    Perturbation,
+    Selector,
+    crash_ahead,
+    place_ego_before,
+    rotate_ego,
+)
+from plantrl.envs.scenes import Scene
 from plantrl.envs.suites import get_suite
 from plantrl.rl_finetune.rewards import RewardConfig, RewardWrapper
 
@@ -72,7 +82,7 @@ class CrashInjection(gym.Wrapper):
     after it (the ``collided`` flag, post-crash driving) stays, for that is what to learn."""
 
     def __init__(
-        self, env: SuiteEnv, probability: float, seed: int, window_s: tuple[float, float] = INJECT_WINDOW_S
+        self, env: gym.Env, probability: float, seed: int, window_s: tuple[float, float] = INJECT_WINDOW_S
     ) -> None:
         if not 0.0 <= probability <= 1.0:
             raise ValueError(f"CrashInjection: probability must be in [0, 1], got {probability}")
@@ -111,6 +121,57 @@ class CrashInjection(gym.Wrapper):
         return obs, reward, terminated, truncated, info
 
 
+# The obstacles a start may be placed before, the first present one of each scene: the works,
+# the accident and the parked car (each family's warning sign, where drawn, comes first)
+OBSTACLES = (Selector(tag="construction"), Selector(tag="accident"), Selector(tag="parked_obstacle"))
+POSE_DISTANCE_M = (10.0, 40.0)  # front bumper to the obstacle's first part: inside its bypass zone
+POSE_YAW_DEG = (-30.0, 30.0)  # either way, about twice what a bypass itself turns
+
+
+def near_obstacle(distance: float, yaw_deg: float) -> Perturbation:
+    """The ego ``distance`` m before the scene's obstacle, turned by ``yaw_deg`` (+ left); a
+    scene without one of ``OBSTACLES`` stays as it is."""
+    place = [place_ego_before(selector, distance) for selector in OBSTACLES]
+    turn = rotate_ego(yaw_deg)
+
+    def fn(scene: Scene) -> None:
+        for selector, perturbation in zip(OBSTACLES, place, strict=True):
+            if selector.rows(scene).size:
+                perturbation.fn(scene)
+                turn.fn(scene)
+                return
+
+    return Perturbation(f"near_obstacle({distance:.1f} m, {yaw_deg:+.1f} deg)", fn)
+
+
+class PoseInjection(gym.Wrapper):
+    """With probability ``probability`` per episode, the route starts ``POSE_DISTANCE_M``
+    before its obstacle with the ego rotated within ``POSE_YAW_DEG`` (``near_obstacle``), so
+    that PPO drives the poses of the rotation probe (insight 4) on train seeds, with the
+    oncoming traffic as drawn. ``info["pose_injected"]`` says whether this episode's start
+    was moved; routes without an obstacle start as packaged."""
+
+    def __init__(self, env: SuiteEnv, probability: float, seed: int) -> None:
+        if not 0.0 <= probability <= 1.0:
+            raise ValueError(f"PoseInjection: probability must be in [0, 1], got {probability}")
+        super().__init__(env)
+        self.probability = probability
+        self.rng = np.random.default_rng(seed)
+
+    def reset(self, **kwargs: Any):
+        # all three numbers drawn every episode, so that one episode's draw does not shift the next's
+        inject = self.rng.random() < self.probability
+        distance, yaw = self.rng.uniform(*POSE_DISTANCE_M), self.rng.uniform(*POSE_YAW_DEG)
+        options = dict(kwargs.pop("options", None) or {})
+        if inject:
+            options["perturbation"] = near_obstacle(float(distance), float(yaw))
+        obs, info = self.env.reset(options=options, **kwargs)
+        driving = self.env.unwrapped
+        assert isinstance(driving, SuiteEnv) and driving.current.scene is not None
+        info["pose_injected"] = inject and any(s.rows(driving.current.scene).size for s in OBSTACLES)
+        return obs, info
+
+
 def make_env(
     suite: str,
     split: str,
@@ -118,11 +179,16 @@ def make_env(
     reward: RewardConfig | None = None,
     gamma: float = 0.99,
     crash_injection: float = 0.0,
+    pose_injection: float = 0.0,
 ) -> gym.Env:
     """The suite env with the fine-tuning reward; ``gamma``: PPO's, for the reward's shaping;
-    ``crash_injection``: the share of episodes with an injected crash (``CrashInjection``)."""
+    ``crash_injection``: the share of episodes with an injected crash (``CrashInjection``);
+    ``pose_injection``: the share that start close before the obstacle, rotated (``PoseInjection``)."""
     suite_env = SuiteEnv(suite, split, shuffle_seed)
     env: gym.Env = suite_env
+    if pose_injection > 0:
+        # its own stream, apart from the crash injection's (a seed offset by a prime)
+        env = PoseInjection(suite_env, pose_injection, seed=shuffle_seed + 7919)
     if crash_injection > 0:
-        env = CrashInjection(suite_env, crash_injection, seed=shuffle_seed)
+        env = CrashInjection(env, crash_injection, seed=shuffle_seed)
     return RewardWrapper(env, reward, gamma)
