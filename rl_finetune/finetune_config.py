@@ -78,8 +78,9 @@ class FinetuneConfig:
     # the share of training episodes given one crash no driver avoids (suite_env.CrashInjection):
     # the policy's own crashes are few, so what follows one is seen in few rollouts
     crash_injection: float = 0.5
-    # the share of training episodes that start 10 to 40 m before the route's obstacle with the
-    # ego turned up to 30 degrees either way (suite_env.PoseInjection); 0, as measured once only
+    # the share of obstacle-scene training episodes that start 10 to 40 m before the obstacle,
+    # the ego turned up to 30 degrees either way (suite_env.PoseInjection); off by default, as
+    # its gain is measured from too few IL seeds (docs/ppo.md, "with pose injection")
     pose_injection: float = 0.0
     eval_every: int = 15  # iterations between validation evaluations (0: never); 12 in a default run
     eval_routes: int = 22  # the first routes of the eval split: 2 per short family

@@ -147,9 +147,11 @@ def near_obstacle(distance: float, yaw_deg: float) -> Perturbation:
 class PoseInjection(gym.Wrapper):
     """With probability ``probability`` per episode, the route starts ``POSE_DISTANCE_M``
     before its obstacle with the ego rotated within ``POSE_YAW_DEG`` (``near_obstacle``), so
-    that PPO drives the poses of the rotation probe (insight 4) on train seeds, with the
+    that PPO drives the poses of the distance and rotation probes (insights 2 and 4) on train
+    seeds, with the
     oncoming traffic as drawn. ``info["pose_injected"]`` says whether this episode's start
-    was moved; routes without an obstacle start as packaged."""
+    was moved; routes without an obstacle, or whose obstacle stands too close to the start
+    for the drawn distance, start as packaged."""
 
     def __init__(self, env: SuiteEnv, probability: float, seed: int) -> None:
         if not 0.0 <= probability <= 1.0:
@@ -157,18 +159,30 @@ class PoseInjection(gym.Wrapper):
         super().__init__(env)
         self.probability = probability
         self.rng = np.random.default_rng(seed)
+        self.moved = False
+
+    def _pose(self, distance: float, yaw_deg: float) -> Perturbation:
+        pose = near_obstacle(distance, yaw_deg)
+
+        def fn(scene: Scene) -> None:
+            try:
+                pose.fn(scene)
+            except ValueError:  # the pose lies off this route (its obstacle is near the start)
+                return  # place_ego_before checks before it moves anything: the start is as built
+            self.moved = any(selector.rows(scene).size for selector in OBSTACLES)
+
+        return Perturbation(pose.name, fn)
 
     def reset(self, **kwargs: Any):
         # all three numbers drawn every episode, so that one episode's draw does not shift the next's
         inject = self.rng.random() < self.probability
         distance, yaw = self.rng.uniform(*POSE_DISTANCE_M), self.rng.uniform(*POSE_YAW_DEG)
         options = dict(kwargs.pop("options", None) or {})
+        self.moved = False
         if inject:
-            options["perturbation"] = near_obstacle(float(distance), float(yaw))
+            options["perturbation"] = self._pose(float(distance), float(yaw))
         obs, info = self.env.reset(options=options, **kwargs)
-        driving = self.env.unwrapped
-        assert isinstance(driving, SuiteEnv) and driving.current.scene is not None
-        info["pose_injected"] = inject and any(s.rows(driving.current.scene).size for s in OBSTACLES)
+        info["pose_injected"] = self.moved
         return obs, info
 
 

@@ -7,6 +7,7 @@ import pytest
 
 from plantrl.envs.actors import Behaviour
 from plantrl.envs.scenes import sequence_length
+from plantrl.rl_finetune import suite_env
 from plantrl.rl_finetune.finetune_config import FinetuneConfig
 from plantrl.rl_finetune.suite_env import (
     OBSTACLES,
@@ -94,3 +95,11 @@ def test_make_env_stacks_the_injections_and_checks_the_share() -> None:
         make_env("wide", "train", 0, pose_injection=1.5)
     with pytest.raises(ValueError, match="pose_injection must be in"):
         FinetuneConfig(pose_injection=-0.1)
+
+
+def test_a_pose_off_the_route_leaves_the_start_as_built(monkeypatch: pytest.MonkeyPatch) -> None:
+    # 500 m before any obstacle is before every route's start: no start can be moved
+    monkeypatch.setattr(suite_env, "POSE_DISTANCE_M", (500.0, 500.0))
+    assert not any(injected for _, injected, _, _ in _starts(1.0, resets=12))
+    plain, far = _starts(0.0, resets=12), _starts(1.0, resets=12)
+    assert [left for *_, left, _ in plain] == pytest.approx([left for *_, left, _ in far])
