@@ -304,8 +304,8 @@ def make_vec_env(cfg: FinetuneConfig) -> VecEnv:
                 cfg.seed * 1000 + i,
                 cfg.reward,
                 cfg.gamma,
-                cfg.crash_injection,
-                cfg.pose_injection,
+                crash_injection=cfg.crash_injection,
+                pose_injection=cfg.pose_injection,
             )
         )
 

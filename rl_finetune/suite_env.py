@@ -128,18 +128,21 @@ POSE_DISTANCE_M = (10.0, 40.0)  # front bumper to the obstacle's first part: ins
 POSE_YAW_DEG = (-30.0, 30.0)  # either way, about twice what a bypass itself turns
 
 
+def first_obstacle(scene: Scene) -> Selector | None:
+    """The first of ``OBSTACLES`` the scene holds, or None."""
+    return next((selector for selector in OBSTACLES if selector.rows(scene).size), None)
+
+
 def near_obstacle(distance: float, yaw_deg: float) -> Perturbation:
     """The ego ``distance`` m before the scene's obstacle, turned by ``yaw_deg`` (+ left); a
     scene without one of ``OBSTACLES`` stays as it is."""
-    place = [place_ego_before(selector, distance) for selector in OBSTACLES]
     turn = rotate_ego(yaw_deg)
 
     def fn(scene: Scene) -> None:
-        for selector, perturbation in zip(OBSTACLES, place, strict=True):
-            if selector.rows(scene).size:
-                perturbation.fn(scene)
-                turn.fn(scene)
-                return
+        selector = first_obstacle(scene)
+        if selector is not None:
+            place_ego_before(selector, distance).fn(scene)
+            turn.fn(scene)
 
     return Perturbation(f"near_obstacle({distance:.1f} m, {yaw_deg:+.1f} deg)", fn)
 
@@ -148,10 +151,9 @@ class PoseInjection(gym.Wrapper):
     """With probability ``probability`` per episode, the route starts ``POSE_DISTANCE_M``
     before its obstacle with the ego rotated within ``POSE_YAW_DEG`` (``near_obstacle``), so
     that PPO drives the poses of the distance and rotation probes (insights 2 and 4) on train
-    seeds, with the
-    oncoming traffic as drawn. ``info["pose_injected"]`` says whether this episode's start
-    was moved; routes without an obstacle, or whose obstacle stands too close to the start
-    for the drawn distance, start as packaged."""
+    seeds, with the oncoming traffic as drawn. ``info["pose_injected"]`` says whether this
+    episode's start was moved; routes without an obstacle, or whose obstacle stands too close
+    to the start for the drawn distance, start as packaged."""
 
     def __init__(self, env: SuiteEnv, probability: float, seed: int) -> None:
         if not 0.0 <= probability <= 1.0:
@@ -169,7 +171,7 @@ class PoseInjection(gym.Wrapper):
                 pose.fn(scene)
             except ValueError:  # the pose lies off this route (its obstacle is near the start)
                 return  # place_ego_before checks before it moves anything: the start is as built
-            self.moved = any(selector.rows(scene).size for selector in OBSTACLES)
+            self.moved = first_obstacle(scene) is not None
 
         return Perturbation(pose.name, fn)
 
