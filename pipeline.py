@@ -70,7 +70,7 @@ PIPELINE_PRESETS = {
         # about 3 min of training here, which keeps the main job (13 min) clear of 15
         bc_stage_steps=(444, 560),
         dagger_rounds=1,
-        dagger_routes=110,  # 10 per family
+        dagger_routes=66,  # 6 per family
         ppo_decisions=6144,
         # 12 iterations that also train PlanT move its weights by 0.03 % and flip single routes
         # either way (short/val: DS -0.5 [-3.6, +2.8] against BC, held -0.1 [-0.7, +0.2]);
