@@ -77,6 +77,12 @@ def add_model_flags(p: argparse.ArgumentParser) -> None:
         default=0,
         help="the map encoder's first-stage channels (default: the preset's)",
     )
+    p.add_argument(
+        "--dropout",
+        type=float,
+        default=None,
+        help="in the transformer blocks, while training BC (default: the preset's; PPO runs without)",
+    )
 
 
 def model_overrides(args: argparse.Namespace) -> dict[str, object]:
@@ -85,4 +91,6 @@ def model_overrides(args: argparse.Namespace) -> dict[str, object]:
     out: dict[str, object] = {k: getattr(args, k) for k in names if getattr(args, k, "")}
     if getattr(args, "map_token", False):
         out["map_token"] = True
+    if getattr(args, "dropout", None) is not None:  # 0 is a value here, not "not given"
+        out["dropout"] = args.dropout
     return out

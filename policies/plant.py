@@ -119,9 +119,9 @@ class ModelConfig:
 MODEL_PRESETS = {
     "tiny": ModelConfig(hidden=32, layers=2, heads=2, ffn=64, dropout=0.0),
     "cpu": ModelConfig(hidden=128, layers=4, heads=4, ffn=512),
-    # no dropout: the main job trains it for about 5 epochs, where dropout left the validation
-    # loss no lower (8.96 without, 9.23 with, after 444 steps) and its random masks cost 40 %
-    # of a CPU training step
+    # no dropout: the main job trains it for about 5 epochs, where dropout did not lower the
+    # validation loss (9.23 with it, 8.96 without, after 444 steps), and drawing its masks
+    # took a quarter of each training step on a 2-core CPU (docs/ppo.md, "The main job")
     "quick": ModelConfig(hidden=64, layers=2, heads=4, ffn=256, dropout=0.0),
     # bert-medium: 8 layers, 512 hidden, 8 heads, FFN 2048 (the paper's size)
     "paper": ModelConfig(hidden=512, layers=8, heads=8, ffn=2048, map_token=True, map_width=64),

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 from pathlib import Path
 
 import pytest
 
 from plantrl.cli import main
+from plantrl.cli.args import add_model_flags, model_overrides
 
 
 def test_render_writes_a_png(tmp_path: Path) -> None:
@@ -165,3 +167,14 @@ def test_evaluate_defaults_to_the_expert_and_a_folder_named_by_the_driver(
     assert main(["evaluate", "--suite", "short", "--limit", "1", "--workers", "1"]) == 0
     assert "wrote out/eval/expert/summary.json" in capsys.readouterr().out
     assert json.loads((tmp_path / "out/eval/expert/summary.json").read_text())["routes"] == 1
+
+
+def test_model_flags_pass_dropout_zero_and_leave_it_to_the_preset_when_absent() -> None:
+    parser = argparse.ArgumentParser()
+    add_model_flags(parser)
+    assert model_overrides(parser.parse_args(["--dropout", "0"])) == {"dropout": 0.0}
+    assert model_overrides(parser.parse_args(["--dropout", "0.1", "--path-base", "route_shape"])) == {
+        "path_base": "route_shape",
+        "dropout": 0.1,
+    }
+    assert "dropout" not in model_overrides(parser.parse_args([]))
