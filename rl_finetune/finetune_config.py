@@ -82,6 +82,10 @@ class FinetuneConfig:
     # the ego turned up to 30 degrees either way (suite_env.PoseInjection); off by default, as
     # its gain is measured from too few IL seeds (docs/ppo.md, "with pose injection")
     pose_injection: float = 0.0
+    # the share of training episodes drawn from the ``focus`` scenarios only (suite_env.SuiteEnv),
+    # e.g. ("invading_turn",), where most of the IL's collisions are; off by default
+    focus: tuple[str, ...] = ()
+    focus_share: float = 0.0
     eval_every: int = 15  # iterations between validation evaluations (0: never); 12 in a default run
     eval_routes: int = 22  # the first routes of the eval split: 2 per short family
     eval_workers: int = 2
@@ -122,7 +126,11 @@ class FinetuneConfig:
             raise ValueError(
                 f"FinetuneConfig.critic_token must be one of {CRITIC_TOKENS}, got {self.critic_token!r}"
             )
-        for name in ("crash_injection", "pose_injection"):
+        focus = (self.focus,) if isinstance(self.focus, str) else tuple(self.focus)
+        object.__setattr__(self, "focus", focus)  # a list from JSON or --set, kept hashable
+        if self.focus_share > 0 and not focus:
+            raise ValueError("FinetuneConfig: focus_share > 0 needs focus, the scenarios to draw more of")
+        for name in ("crash_injection", "pose_injection", "focus_share"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"FinetuneConfig.{name} must be in [0, 1], got {getattr(self, name)}")
         if self.split == "probe" or self.eval_split == "probe":

@@ -306,6 +306,8 @@ def make_vec_env(cfg: FinetuneConfig) -> VecEnv:
                 cfg.gamma,
                 crash_injection=cfg.crash_injection,
                 pose_injection=cfg.pose_injection,
+                focus=cfg.focus,
+                focus_share=cfg.focus_share,
             )
         )
 

@@ -1,6 +1,8 @@
 """One gymnasium env over a suite split, for PPO: each ``reset`` starts the next (scenario,
 seed) route of the split, in an order shuffled by the env's own seed, so parallel envs see
-different routes. Observations carry the privileged keys (for the critic only); episodes go
+different routes; a ``focus_share`` of the episodes instead start the next route of the
+``focus`` scenarios (a second shuffled order), to give PPO more of the scenes where the IL
+fails. Observations carry the privileged keys (for the critic only); episodes go
 on after a collision (the base env never ends one there).
 
 ``CrashInjection`` gives a share of the training episodes one crash that no driver avoids
@@ -34,19 +36,42 @@ from plantrl.rl_finetune.rewards import RewardConfig, RewardWrapper
 class SuiteEnv(gym.Env):
     metadata = {"render_modes": []}
 
-    def __init__(self, suite: str = "short", split: str = "train", shuffle_seed: int = 0) -> None:
+    def __init__(
+        self,
+        suite: str = "short",
+        split: str = "train",
+        shuffle_seed: int = 0,
+        focus: tuple[str, ...] = (),
+        focus_share: float = 0.0,
+    ) -> None:
         super().__init__()
         if split == "probe":
             raise ValueError("probe seeds are for the insight probes only, never for RL training")
+        if not 0.0 <= focus_share <= 1.0:
+            raise ValueError(f"SuiteEnv: focus_share must be in [0, 1], got {focus_share}")
+        if focus_share > 0 and not focus:
+            raise ValueError("SuiteEnv: focus_share > 0 needs focus, the scenarios to draw more of")
         self.pairs = get_suite(suite).pairs(split)
+        known = sorted({scenario for scenario, _ in self.pairs})
+        unknown = sorted(set(focus) - set(known))
+        if unknown:
+            raise ValueError(f"SuiteEnv: focus {unknown} not in {suite}/{split}; its scenarios: {known}")
+        self.focus_pairs = [pair for pair in self.pairs if pair[0] in focus]
+        self.focus_share = focus_share
         self._envs: dict[str, PlanTDrivingEnv] = {}
         first = self._env(self.pairs[0][0])
         self.observation_space = first.observation_space
         self.action_space = first.action_space
-        self._order = np.random.default_rng(shuffle_seed).permutation(len(self.pairs))
-        self._next = 0
+        self._shuffle(shuffle_seed)
         self.current: PlanTDrivingEnv = first
         self.route: tuple[str, int] = self.pairs[0]
+
+    def _shuffle(self, seed: int) -> None:
+        rng = np.random.default_rng(seed)
+        self._order = rng.permutation(len(self.pairs))
+        self._focus_order = rng.permutation(len(self.focus_pairs))
+        self._next = self._next_focus = 0
+        self._focus_rng = np.random.default_rng([seed, 1])  # apart from the orders' stream
 
     def _env(self, scenario: str) -> PlanTDrivingEnv:
         if scenario not in self._envs:
@@ -57,11 +82,14 @@ class SuiteEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        if seed is not None:  # a new seed reshuffles the route order
-            self._order = np.random.default_rng(seed).permutation(len(self.pairs))
-            self._next = 0
-        self.route = self.pairs[int(self._order[self._next % len(self.pairs)])]
-        self._next += 1
+        if seed is not None:  # a new seed reshuffles the route orders
+            self._shuffle(seed)
+        if self._focus_rng.random() < self.focus_share:  # drawn every episode, 0 or not
+            self.route = self.focus_pairs[int(self._focus_order[self._next_focus % len(self.focus_pairs)])]
+            self._next_focus += 1
+        else:
+            self.route = self.pairs[int(self._order[self._next % len(self.pairs)])]
+            self._next += 1
         self.current = self._env(self.route[0])
         obs, info = self.current.reset(seed=self.route[1], options=options)
         info["route"] = self.route
@@ -196,11 +224,14 @@ def make_env(
     gamma: float = 0.99,
     crash_injection: float = 0.0,
     pose_injection: float = 0.0,
+    focus: tuple[str, ...] = (),
+    focus_share: float = 0.0,
 ) -> gym.Env:
     """The suite env with the fine-tuning reward; ``gamma``: PPO's, for the reward's shaping;
     ``crash_injection``: the share of episodes with an injected crash (``CrashInjection``);
-    ``pose_injection``: the share that start close before the obstacle, rotated (``PoseInjection``)."""
-    suite_env = SuiteEnv(suite, split, shuffle_seed)
+    ``pose_injection``: the share that start close before the obstacle, rotated (``PoseInjection``);
+    ``focus``, ``focus_share``: the scenarios that share of the episodes is drawn from (``SuiteEnv``)."""
+    suite_env = SuiteEnv(suite, split, shuffle_seed, focus, focus_share)
     env: gym.Env = suite_env
     if pose_injection > 0:
         # its own stream, apart from the crash injection's (a seed offset by a prime)
