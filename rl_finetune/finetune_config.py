@@ -86,6 +86,12 @@ class FinetuneConfig:
     # e.g. ("invading_turn",), where most of the IL's collisions are; off by default
     focus: tuple[str, ...] = ()
     focus_share: float = 0.0
+    # one weight per ``focus`` scenario for that share's draw (empty: by their route counts)
+    focus_weights: tuple[float, ...] = ()
+    # k > 0: before PPO the IL drives the first k train routes of each scenario, and
+    # ``focus``, ``focus_weights`` become the scenarios it loses DS on, weighted by the loss
+    # (auto_focus.py); off by default
+    auto_focus: int = 0
     eval_every: int = 15  # iterations between validation evaluations (0: never); 12 in a default run
     eval_routes: int = 22  # the first routes of the eval split: 2 per short family
     eval_workers: int = 2
@@ -128,8 +134,23 @@ class FinetuneConfig:
             )
         focus = (self.focus,) if isinstance(self.focus, str) else tuple(self.focus)
         object.__setattr__(self, "focus", focus)  # a list from JSON or --set, kept hashable
-        if self.focus_share > 0 and not focus:
-            raise ValueError("FinetuneConfig: focus_share > 0 needs focus, the scenarios to draw more of")
+        weights = (self.focus_weights,) if isinstance(self.focus_weights, int | float) else self.focus_weights
+        object.__setattr__(self, "focus_weights", tuple(float(w) for w in weights))
+        if self.auto_focus < 0:
+            raise ValueError(
+                f"FinetuneConfig.auto_focus must be >= 0 (routes a scenario), got {self.auto_focus}"
+            )
+        if self.auto_focus and not self.focus_share > 0:
+            raise ValueError("FinetuneConfig: auto_focus > 0 needs focus_share > 0, the share it draws")
+        if self.focus_share > 0 and not (focus or self.auto_focus):
+            raise ValueError(
+                "FinetuneConfig: focus_share > 0 needs focus, the scenarios to draw more of, or auto_focus"
+            )
+        if self.focus_weights and len(self.focus_weights) != len(focus):
+            raise ValueError(
+                f"FinetuneConfig: focus_weights needs one weight per focus scenario, got "
+                f"{self.focus_weights} for {focus}"
+            )
         for name in ("crash_injection", "pose_injection", "focus_share"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"FinetuneConfig.{name} must be in [0, 1], got {getattr(self, name)}")

@@ -308,6 +308,7 @@ def make_vec_env(cfg: FinetuneConfig) -> VecEnv:
                 pose_injection=cfg.pose_injection,
                 focus=cfg.focus,
                 focus_share=cfg.focus_share,
+                focus_weights=cfg.focus_weights,
             )
         )
 

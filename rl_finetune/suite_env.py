@@ -1,9 +1,10 @@
 """One gymnasium env over a suite split, for PPO: each ``reset`` starts the next (scenario,
 seed) route of the split, in an order shuffled by the env's own seed, so parallel envs see
 different routes; a ``focus_share`` of the episodes instead start the next route of the
-``focus`` scenarios (a second shuffled order), to give PPO more of the scenes where the IL
-fails. Observations carry the privileged keys (for the critic only); episodes go
-on after a collision (the base env never ends one there).
+``focus`` scenarios (a second shuffled order), or, with ``focus_weights``, a route of a
+scenario drawn by those weights, to give PPO more of the scenes where the IL fails.
+Observations carry the privileged keys (for the critic only); episodes go on after a
+collision (the base env never ends one there).
 
 ``CrashInjection`` gives a share of the training episodes one crash that no driver avoids
 (``perturb.crash_ahead``), at a random time: the policy's own crashes are too rare for PPO
@@ -43,6 +44,7 @@ class SuiteEnv(gym.Env):
         shuffle_seed: int = 0,
         focus: tuple[str, ...] = (),
         focus_share: float = 0.0,
+        focus_weights: tuple[float, ...] = (),
     ) -> None:
         super().__init__()
         if split == "probe":
@@ -58,6 +60,7 @@ class SuiteEnv(gym.Env):
             raise ValueError(f"SuiteEnv: focus {unknown} not in {suite}/{split}; its scenarios: {known}")
         self.focus_pairs = [pair for pair in self.pairs if pair[0] in focus]
         self.focus_share = focus_share
+        self._focus_p = focus_route_probabilities(self.focus_pairs, focus, focus_weights)
         self._envs: dict[str, PlanTDrivingEnv] = {}
         first = self._env(self.pairs[0][0])
         self.observation_space = first.observation_space
@@ -85,8 +88,12 @@ class SuiteEnv(gym.Env):
         if seed is not None:  # a new seed reshuffles the route orders
             self._shuffle(seed)
         if self._focus_rng.random() < self.focus_share:  # drawn every episode, 0 or not
-            self.route = self.focus_pairs[int(self._focus_order[self._next_focus % len(self.focus_pairs)])]
-            self._next_focus += 1
+            if self._focus_p is None:
+                index = self._focus_order[self._next_focus % len(self.focus_pairs)]
+                self._next_focus += 1
+            else:
+                index = self._focus_rng.choice(len(self.focus_pairs), p=self._focus_p)
+            self.route = self.focus_pairs[int(index)]
         else:
             self.route = self.pairs[int(self._order[self._next % len(self.pairs)])]
             self._next += 1
@@ -97,6 +104,24 @@ class SuiteEnv(gym.Env):
 
     def step(self, action: np.ndarray):
         return self.current.step(action)
+
+
+def focus_route_probabilities(
+    pairs: list[tuple[str, int]], focus: tuple[str, ...], weights: tuple[float, ...]
+) -> np.ndarray | None:
+    """Each focus route's probability when its scenario is drawn by ``weights`` (one per
+    ``focus`` scenario, >= 0, not all 0) and its route uniformly; None without weights."""
+    if not weights:
+        return None
+    if len(weights) != len(focus) or any(not w >= 0 for w in weights) or not sum(weights) > 0:
+        raise ValueError(
+            f"SuiteEnv: focus_weights must be one weight >= 0 per focus scenario, not all 0; "
+            f"got {weights} for {focus}"
+        )
+    share = dict(zip(focus, weights, strict=True))
+    count = {scenario: sum(1 for s, _ in pairs if s == scenario) for scenario in focus}
+    p = np.array([share[s] / count[s] for s, _ in pairs])
+    return p / p.sum()
 
 
 INJECT_WINDOW_S = (3.0, 25.0)  # when in an episode the crash may come (episodes run 40 to 60 s)
@@ -226,12 +251,14 @@ def make_env(
     pose_injection: float = 0.0,
     focus: tuple[str, ...] = (),
     focus_share: float = 0.0,
+    focus_weights: tuple[float, ...] = (),
 ) -> gym.Env:
     """The suite env with the fine-tuning reward; ``gamma``: PPO's, for the reward's shaping;
     ``crash_injection``: the share of episodes with an injected crash (``CrashInjection``);
     ``pose_injection``: the share that start close before the obstacle, rotated (``PoseInjection``);
-    ``focus``, ``focus_share``: the scenarios that share of the episodes is drawn from (``SuiteEnv``)."""
-    suite_env = SuiteEnv(suite, split, shuffle_seed, focus, focus_share)
+    ``focus``, ``focus_share``, ``focus_weights``: the scenarios that share of the episodes is
+    drawn from, and by what weights (``SuiteEnv``)."""
+    suite_env = SuiteEnv(suite, split, shuffle_seed, focus, focus_share, focus_weights)
     env: gym.Env = suite_env
     if pose_injection > 0:
         # its own stream, apart from the crash injection's (a seed offset by a prime)

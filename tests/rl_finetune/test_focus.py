@@ -1,9 +1,15 @@
-"""Focus sampling: a share of PPO's training episodes drawn from named scenarios."""
+"""Focus sampling: a share of PPO's training episodes drawn from named scenarios, or from the
+scenarios the IL loses DS on (auto_focus)."""
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import pytest
 
+from plantrl.envs.suites import get_suite
+from plantrl.rl_finetune.auto_focus import resolve_auto_focus, shortfall_weights
 from plantrl.rl_finetune.finetune_config import FinetuneConfig
 from plantrl.rl_finetune.suite_env import SuiteEnv
 
@@ -41,3 +47,52 @@ def test_bad_focus_is_one_clear_error() -> None:
     with pytest.raises(ValueError, match="focus_share must be in"):
         FinetuneConfig(focus=FOCUS, focus_share=1.5)
     assert FinetuneConfig(focus="invading_turn", focus_share=0.3).focus == FOCUS  # as --set gives it
+
+
+def test_focus_weights_draw_the_focus_scenarios_in_their_proportion() -> None:
+    focus = ("invading_turn", "accident")
+    env = SuiteEnv("short", "train", shuffle_seed=3, focus=focus, focus_share=1.0, focus_weights=(3.0, 1.0))
+    drawn = [scenario for scenario, _ in _routes(env, 200)]
+    assert set(drawn) == set(focus)
+    # 150 of 200 expected; a binomial's 4 standard deviations either way is about 24
+    assert 126 <= drawn.count("invading_turn") <= 174
+    with pytest.raises(ValueError, match="one weight >= 0 per focus scenario"):
+        SuiteEnv("short", "train", focus=focus, focus_share=0.5, focus_weights=(1.0,))
+    with pytest.raises(ValueError, match="one weight >= 0 per focus scenario"):
+        SuiteEnv("short", "train", focus=focus, focus_share=0.5, focus_weights=(0.0, 0.0))
+    with pytest.raises(ValueError, match="one weight per focus scenario"):
+        FinetuneConfig(focus=focus, focus_share=0.5, focus_weights=(1.0,))
+
+
+def test_shortfall_weights_are_100_minus_mean_ds_and_leave_out_perfect_scenarios() -> None:
+    routes = [
+        {"scenario": "invading_turn", "ds": 60.0},
+        {"scenario": "invading_turn", "ds": 80.0},
+        {"scenario": "accident", "ds": 95.0},
+        {"scenario": "stop_sign", "ds": 100.0},
+    ]
+    assert shortfall_weights(routes) == {"accident": 5.0, "invading_turn": 30.0}
+    with pytest.raises(ValueError, match="auto_focus > 0 needs focus_share > 0"):
+        FinetuneConfig(auto_focus=2)
+    assert FinetuneConfig(auto_focus=2, focus_share=0.3).focus == ()  # focus comes from the IL
+
+
+def test_auto_focus_drives_the_il_once_and_sets_focus_from_its_shortfall(
+    tiny_plant_run: Path, tmp_path: Path
+) -> None:
+    suite = tmp_path / "suite.yaml"
+    suite.write_text("scenarios: [construction_obstacle, parking_cut_in]\nseeds: {train: 4, val: 1}\n")
+    cfg = FinetuneConfig(suite=str(suite), auto_focus=1, focus_share=0.5, eval_workers=1)
+    resolved = resolve_auto_focus(tiny_plant_run, tmp_path / "ppo", cfg)
+    routes_file = tmp_path / "ppo" / "auto_focus" / "routes.jsonl"
+    routes = [json.loads(line) for line in routes_file.read_text().splitlines()]
+    first_two = get_suite(str(suite)).pairs("train")[:2]
+    assert sorted((r["scenario"], r["seed"]) for r in routes) == sorted(first_two)
+    expected = {r["scenario"]: round(100.0 - r["ds"], 2) for r in routes if r["ds"] < 100.0}
+    assert dict(zip(resolved.focus, resolved.focus_weights, strict=True)) == expected
+    assert resolved.focus_share == (0.5 if expected else 0.0)
+    before = routes_file.read_bytes()
+    assert resolve_auto_focus(tiny_plant_run, tmp_path / "ppo", cfg) == resolved  # a resume: read back
+    assert routes_file.read_bytes() == before  # and not driven again
+    assert resolve_auto_focus(tiny_plant_run, tmp_path / "other", FinetuneConfig()) == FinetuneConfig()
+    assert not (tmp_path / "other").exists()

@@ -1,0 +1,58 @@
+"""``resolve_auto_focus``: the focus of PPO's episodes, measured on the model to be fine-tuned.
+
+With ``FinetuneConfig.auto_focus = k`` the IL model first drives the first k routes of each
+scenario of the training split, into ``OUT/auto_focus/`` (an evaluation folder: a killed run
+resumes it, a finished one is read back). Each scenario's weight is its DS shortfall, 100
+minus its mean DS there, so the ``focus_share`` of the episodes goes where this model loses
+score, in proportion to the loss, without a family named by hand; scenarios it drives at DS
+100 get no extra share. The measured scenarios and weights replace ``focus`` and
+``focus_weights`` in the run's config.json, where a reader finds them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+from plantrl.envs.suites import get_suite
+from plantrl.eval.closed_loop import evaluate, read_routes
+from plantrl.policies import checkpoint
+from plantrl.rl_finetune.finetune_config import FinetuneConfig
+
+FOLDER = "auto_focus"
+
+
+def shortfall_weights(routes: list[dict[str, Any]]) -> dict[str, float]:
+    """Scenario -> 100 minus its mean DS over ``routes`` (evaluation records), rounded to
+    0.01; scenarios at 100 are left out. Sorted by scenario, so the config reads the same
+    on every resume."""
+    scores: dict[str, list[float]] = defaultdict(list)
+    for route in routes:
+        scores[route["scenario"]].append(float(route["ds"]))
+    weights = {s: round(100.0 - sum(ds) / len(ds), 2) for s, ds in sorted(scores.items())}
+    return {s: w for s, w in weights.items() if w > 0}
+
+
+def resolve_auto_focus(init: Path, out: Path, cfg: FinetuneConfig) -> FinetuneConfig:
+    """``cfg`` with ``focus`` and ``focus_weights`` measured from ``init`` (module doc); as
+    it is when ``cfg.auto_focus`` is 0. A model without any shortfall there keeps no focus."""
+    if not cfg.auto_focus:
+        return cfg
+    suite = get_suite(cfg.suite)
+    folder = Path(out) / FOLDER
+    evaluate(
+        f"bc:{checkpoint.resolve(init)}",
+        suite,
+        cfg.split,
+        folder,
+        cfg.eval_workers,
+        limit=cfg.auto_focus * len(suite.scenarios),
+    )
+    weights = shortfall_weights(read_routes(folder / "routes.jsonl"))
+    if not weights:
+        print(f"auto_focus: {init} drives every scenario of {cfg.suite}/{cfg.split} at DS 100; no focus")
+        return dataclasses.replace(cfg, focus=(), focus_weights=(), focus_share=0.0, auto_focus=0)
+    print("auto_focus weights (100 - DS): " + ", ".join(f"{s} {w:.1f}" for s, w in weights.items()))
+    return dataclasses.replace(cfg, focus=tuple(weights), focus_weights=tuple(weights.values()))
