@@ -42,15 +42,12 @@ def resolve_auto_focus(init: Path, out: Path, cfg: FinetuneConfig) -> FinetuneCo
         return cfg
     suite = get_suite(cfg.suite)
     folder = Path(out) / FOLDER
-    evaluate(
-        f"bc:{checkpoint.resolve(init)}",
-        suite,
-        cfg.split,
-        folder,
-        cfg.eval_workers,
-        limit=cfg.auto_focus * len(suite.scenarios),
-    )
-    weights = shortfall_weights(read_routes(folder / "routes.jsonl"))
+    limit = cfg.auto_focus * len(suite.scenarios)
+    evaluate(f"bc:{checkpoint.resolve(init)}", suite, cfg.split, folder, cfg.eval_workers, limit=limit)
+    # routes left in the folder by an earlier, larger k must not weigh in
+    driven = set(suite.pairs(cfg.split)[:limit])
+    routes = [r for r in read_routes(folder / "routes.jsonl") if (r["scenario"], r["seed"]) in driven]
+    weights = shortfall_weights(routes)
     if not weights:
         print(f"auto_focus: {init} drives every scenario of {cfg.suite}/{cfg.split} at DS 100; no focus")
         return dataclasses.replace(cfg, focus=(), focus_weights=(), focus_share=0.0, auto_focus=0)

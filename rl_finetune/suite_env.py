@@ -15,6 +15,7 @@ during training runs its own envs without either."""
 
 from __future__ import annotations
 
+from collections import Counter
 from typing import Any
 
 import gymnasium as gym
@@ -119,7 +120,7 @@ def focus_route_probabilities(
             f"got {weights} for {focus}"
         )
     share = dict(zip(focus, weights, strict=True))
-    count = {scenario: sum(1 for s, _ in pairs if s == scenario) for scenario in focus}
+    count = Counter(scenario for scenario, _ in pairs)
     p = np.array([share[s] / count[s] for s, _ in pairs])
     return p / p.sum()
 
