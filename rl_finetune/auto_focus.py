@@ -2,11 +2,16 @@
 
 With ``FinetuneConfig.auto_focus = k`` the IL model first drives the first k routes of each
 scenario of the training split, into ``OUT/auto_focus/`` (an evaluation folder: a killed run
-resumes it, a finished one is read back). Each scenario's weight is its DS shortfall, 100
-minus its mean DS there, so the ``focus_share`` of the episodes goes where this model loses
-score, in proportion to the loss, without a family named by hand; scenarios it drives at DS
-100 get no extra share. The measured scenarios and weights replace ``focus`` and
-``focus_weights`` in the run's config.json, where a reader finds them.
+resumes it, a finished one is read back). Each scenario gets a weight by
+``FinetuneConfig.auto_focus_by``, so the ``focus_share`` of the episodes goes where this model
+fails, in proportion, without a family named by hand:
+
+- ``"shortfall"``: 100 minus its mean DS there. This also weighs the minimum-speed factor,
+  which costs DS on scenes without any collision;
+- ``"collisions"``: its collisions per route there, what the reward penalises.
+
+Scenarios without a failure get no extra share. The measured scenarios and weights replace
+``focus`` and ``focus_weights`` in the run's config.json, where a reader finds them.
 """
 
 from __future__ import annotations
@@ -35,9 +40,22 @@ def shortfall_weights(routes: list[dict[str, Any]]) -> dict[str, float]:
     return {s: w for s, w in weights.items() if w > 0}
 
 
+def collision_weights(routes: list[dict[str, Any]]) -> dict[str, float]:
+    """Scenario -> its mean count of collisions per route over ``routes``, rounded to 0.01;
+    scenarios without a collision are left out. Sorted by scenario, as ``shortfall_weights``."""
+    counts: dict[str, list[int]] = defaultdict(list)
+    for route in routes:
+        counts[route["scenario"]].append(sum(route["collisions"].values()))
+    weights = {s: round(sum(c) / len(c), 2) for s, c in sorted(counts.items())}
+    return {s: w for s, w in weights.items() if w > 0}
+
+
+WEIGHTS = {"shortfall": shortfall_weights, "collisions": collision_weights}
+
+
 def resolve_auto_focus(init: Path, out: Path, cfg: FinetuneConfig) -> FinetuneConfig:
     """``cfg`` with ``focus`` and ``focus_weights`` measured from ``init`` (module doc); as
-    it is when ``cfg.auto_focus`` is 0. A model without any shortfall there keeps no focus."""
+    it is when ``cfg.auto_focus`` is 0. A model without any failure there keeps no focus."""
     if not cfg.auto_focus:
         return cfg
     suite = get_suite(cfg.suite)
@@ -47,9 +65,11 @@ def resolve_auto_focus(init: Path, out: Path, cfg: FinetuneConfig) -> FinetuneCo
     # routes left in the folder by an earlier, larger k must not weigh in
     driven = set(suite.pairs(cfg.split)[:limit])
     routes = [r for r in read_routes(folder / "routes.jsonl") if (r["scenario"], r["seed"]) in driven]
-    weights = shortfall_weights(routes)
+    weights = WEIGHTS[cfg.auto_focus_by](routes)
     if not weights:
-        print(f"auto_focus: {init} drives every scenario of {cfg.suite}/{cfg.split} at DS 100; no focus")
+        print(f"auto_focus: {init} has no {cfg.auto_focus_by} on {cfg.suite}/{cfg.split}; no focus")
         return dataclasses.replace(cfg, focus=(), focus_weights=(), focus_share=0.0, auto_focus=0)
-    print("auto_focus weights (100 - DS): " + ", ".join(f"{s} {w:.1f}" for s, w in weights.items()))
+    print(
+        f"auto_focus weights ({cfg.auto_focus_by}): " + ", ".join(f"{s} {w:.2f}" for s, w in weights.items())
+    )
     return dataclasses.replace(cfg, focus=tuple(weights), focus_weights=tuple(weights.values()))

@@ -17,6 +17,7 @@ from plantrl.settings import build
 
 SOUPS = ("greedy", "uniform")
 VEC_ENVS = ("subproc", "dummy", "ray")
+AUTO_FOCUS_BY = ("shortfall", "collisions")  # auto_focus.py
 
 
 @dataclass(frozen=True)
@@ -89,9 +90,11 @@ class FinetuneConfig:
     # one weight per ``focus`` scenario for that share's draw (empty: by their route counts)
     focus_weights: tuple[float, ...] = ()
     # k > 0: before PPO the IL drives the first k train routes of each scenario, and
-    # ``focus``, ``focus_weights`` become the scenarios it loses DS on, weighted by the loss
-    # (auto_focus.py); off by default
+    # ``focus``, ``focus_weights`` become the scenarios it fails on, weighted by
+    # ``auto_focus_by`` (auto_focus.py); off by default
     auto_focus: int = 0
+    # "shortfall": 100 - mean DS; "collisions": collisions per route, what the reward penalises
+    auto_focus_by: str = "shortfall"
     eval_every: int = 15  # iterations between validation evaluations (0: never); 12 in a default run
     eval_routes: int = 22  # the first routes of the eval split: 2 per short family
     eval_workers: int = 2
@@ -139,6 +142,10 @@ class FinetuneConfig:
         if self.auto_focus < 0:
             raise ValueError(
                 f"FinetuneConfig.auto_focus must be >= 0 (routes a scenario), got {self.auto_focus}"
+            )
+        if self.auto_focus_by not in AUTO_FOCUS_BY:
+            raise ValueError(
+                f"FinetuneConfig.auto_focus_by must be one of {AUTO_FOCUS_BY}, got {self.auto_focus_by!r}"
             )
         if self.auto_focus and not self.focus_share > 0:
             raise ValueError("FinetuneConfig: auto_focus > 0 needs focus_share > 0, the share it draws")

@@ -1,15 +1,16 @@
 """Focus sampling: a share of PPO's training episodes drawn from named scenarios, or from the
-scenarios the IL loses DS on (auto_focus)."""
+scenarios the IL fails on (auto_focus)."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
 import pytest
 
 from plantrl.envs.suites import get_suite
-from plantrl.rl_finetune.auto_focus import resolve_auto_focus, shortfall_weights
+from plantrl.rl_finetune.auto_focus import collision_weights, resolve_auto_focus, shortfall_weights
 from plantrl.rl_finetune.finetune_config import FinetuneConfig
 from plantrl.rl_finetune.suite_env import SuiteEnv
 
@@ -77,6 +78,18 @@ def test_shortfall_weights_are_100_minus_mean_ds_and_leave_out_perfect_scenarios
     assert FinetuneConfig(auto_focus=2, focus_share=0.3).focus == ()  # focus comes from the IL
 
 
+def test_collision_weights_are_collisions_per_route_and_leave_out_clean_scenarios() -> None:
+    routes = [
+        {"scenario": "invading_turn", "collisions": {"vehicle": 3}},
+        {"scenario": "invading_turn", "collisions": {}},
+        {"scenario": "accident", "collisions": {"static": 1, "vehicle": 1}},
+        {"scenario": "parking_cut_in", "collisions": {}},  # slow, but no collision: no weight
+    ]
+    assert collision_weights(routes) == {"accident": 2.0, "invading_turn": 1.5}
+    with pytest.raises(ValueError, match="auto_focus_by must be one of"):
+        FinetuneConfig(auto_focus=2, focus_share=0.3, auto_focus_by="ds")
+
+
 def test_auto_focus_drives_the_il_once_and_sets_focus_from_its_shortfall(
     tiny_plant_run: Path, tmp_path: Path
 ) -> None:
@@ -94,5 +107,13 @@ def test_auto_focus_drives_the_il_once_and_sets_focus_from_its_shortfall(
     before = routes_file.read_bytes()
     assert resolve_auto_focus(tiny_plant_run, tmp_path / "ppo", cfg) == resolved  # a resume: read back
     assert routes_file.read_bytes() == before  # and not driven again
+    by_collisions = resolve_auto_focus(
+        tiny_plant_run, tmp_path / "ppo", dataclasses.replace(cfg, auto_focus_by="collisions")
+    )
+    counts = {r["scenario"]: float(sum(r["collisions"].values())) for r in routes}
+    assert dict(zip(by_collisions.focus, by_collisions.focus_weights, strict=True)) == {
+        s: c for s, c in counts.items() if c > 0
+    }
+    assert routes_file.read_bytes() == before
     assert resolve_auto_focus(tiny_plant_run, tmp_path / "other", FinetuneConfig()) == FinetuneConfig()
     assert not (tmp_path / "other").exists()
