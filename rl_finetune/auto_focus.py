@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections import defaultdict
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -29,25 +30,34 @@ from plantrl.rl_finetune.finetune_config import FinetuneConfig
 FOLDER = "auto_focus"
 
 
+def _scenario_means(
+    routes: list[dict[str, Any]], value: Callable[[dict[str, Any]], float]
+) -> dict[str, float]:
+    """Scenario -> the mean of ``value`` over its routes, sorted by scenario, so the config
+    reads the same on every resume."""
+    values: dict[str, list[float]] = defaultdict(list)
+    for route in routes:
+        values[route["scenario"]].append(value(route))
+    return {s: sum(v) / len(v) for s, v in sorted(values.items())}
+
+
+def _positive(weights: dict[str, float]) -> dict[str, float]:
+    """``weights`` rounded to 0.01, those that round to 0 or below left out."""
+    rounded = {s: round(w, 2) for s, w in weights.items()}
+    return {s: w for s, w in rounded.items() if w > 0}
+
+
 def shortfall_weights(routes: list[dict[str, Any]]) -> dict[str, float]:
     """Scenario -> 100 minus its mean DS over ``routes`` (evaluation records), rounded to
-    0.01; scenarios at 100 are left out. Sorted by scenario, so the config reads the same
-    on every resume."""
-    scores: dict[str, list[float]] = defaultdict(list)
-    for route in routes:
-        scores[route["scenario"]].append(float(route["ds"]))
-    weights = {s: round(100.0 - sum(ds) / len(ds), 2) for s, ds in sorted(scores.items())}
-    return {s: w for s, w in weights.items() if w > 0}
+    0.01; scenarios at 100 are left out."""
+    means = _scenario_means(routes, lambda route: float(route["ds"]))
+    return _positive({s: 100.0 - ds for s, ds in means.items()})
 
 
 def collision_weights(routes: list[dict[str, Any]]) -> dict[str, float]:
     """Scenario -> its mean count of collisions per route over ``routes``, rounded to 0.01;
-    scenarios without a collision are left out. Sorted by scenario, as ``shortfall_weights``."""
-    counts: dict[str, list[int]] = defaultdict(list)
-    for route in routes:
-        counts[route["scenario"]].append(sum(route["collisions"].values()))
-    weights = {s: round(sum(c) / len(c), 2) for s, c in sorted(counts.items())}
-    return {s: w for s, w in weights.items() if w > 0}
+    scenarios without a collision are left out."""
+    return _positive(_scenario_means(routes, lambda route: float(sum(route["collisions"].values()))))
 
 
 WEIGHTS = {"shortfall": shortfall_weights, "collisions": collision_weights}

@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 
 from plantrl.envs.suites import get_suite
-from plantrl.rl_finetune.auto_focus import collision_weights, resolve_auto_focus, shortfall_weights
-from plantrl.rl_finetune.finetune_config import FinetuneConfig
+from plantrl.rl_finetune.auto_focus import WEIGHTS, collision_weights, resolve_auto_focus, shortfall_weights
+from plantrl.rl_finetune.finetune_config import AUTO_FOCUS_BY, FinetuneConfig
 from plantrl.rl_finetune.suite_env import SuiteEnv
 
 FOCUS = ("invading_turn",)
@@ -88,6 +88,7 @@ def test_collision_weights_are_collisions_per_route_and_leave_out_clean_scenario
     assert collision_weights(routes) == {"accident": 2.0, "invading_turn": 1.5}
     with pytest.raises(ValueError, match="auto_focus_by must be one of"):
         FinetuneConfig(auto_focus=2, focus_share=0.3, auto_focus_by="ds")
+    assert tuple(WEIGHTS) == AUTO_FOCUS_BY  # every value the config accepts has its weighting
 
 
 def test_auto_focus_drives_the_il_once_and_sets_focus_from_its_shortfall(
