@@ -5,11 +5,16 @@ Each stage writes into ``OUT/<stage>`` and is skipped when its output is complet
 killed pipeline resumes where it stopped (collection, BC, PPO and evaluation resume inside
 too; the probes rerun as a whole). The result: ``OUT/report.md`` and
 ``OUT/eval/{expert,lane-follower,bc,ppo}/summary.json``, and ``ppo-nomap`` (the PPO
-model with its crash map at identity) where PPO trains PlanT's weights too.
+model with its crash map at identity) where PPO trains PlanT's weights too; and
+``OUT/timings.json``, the seconds of each stage summed over resumes.
 """
 
 from __future__ import annotations
 
+import json
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -129,13 +134,51 @@ def _stage(k: int, text: str) -> None:
     print(f"[{k}/{STAGES}] {text}", flush=True)
 
 
+class StageClock:
+    """Wall seconds per stage, summed over every run of one pipeline folder, in
+    ``OUT/timings.json`` (rewritten after each stage): a pipeline resumed across sessions
+    still gets its end-to-end time. The file names the stage in progress, so a run that
+    reads it back finds an attempt that was killed part-way; the seconds of such an attempt
+    are lost (its kept work is not redone), and ``interrupted`` lists the stage, so that the
+    total is known to be short."""
+
+    def __init__(self, out: Path) -> None:
+        self.path = Path(out) / "timings.json"
+        self.record: dict[str, Any] = {"seconds": {}, "runs": 0, "interrupted": []}
+        if self.path.exists():
+            try:
+                record = json.loads(self.path.read_text())
+            except json.JSONDecodeError as e:
+                raise ValueError(f"{self.path}: not JSON ({e})") from e
+            if not isinstance(record, dict) or not {"seconds", "runs", "interrupted"} <= record.keys():
+                raise ValueError(f"{self.path}: not a pipeline timings file (seconds, runs, interrupted)")
+            self.record = record
+        running = self.record.pop("running", None)
+        if running is not None:
+            self.record["interrupted"].append(running)
+        self.record["runs"] += 1
+        atomic.write_json(self.path, self.record)
+
+    @contextmanager
+    def stage(self, name: str) -> Iterator[None]:
+        atomic.write_json(self.path, {**self.record, "running": name})
+        start = time.perf_counter()
+        yield
+        seconds = self.record["seconds"]
+        seconds[name] = round(seconds.get(name, 0.0) + time.perf_counter() - start, 1)
+        self.record["total_s"] = round(sum(seconds.values()), 1)
+        atomic.write_json(self.path, self.record)
+
+
 def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
     if preset_name not in PIPELINE_PRESETS:
         raise ValueError(f"unknown pipeline preset {preset_name!r}; known: {sorted(PIPELINE_PRESETS)}")
     p = PIPELINE_PRESETS[preset_name]
     out = Path(out)
+    clock = StageClock(out)
     _stage(1, f"collect: expert data on {p.collect_routes} short/train routes -> {out / 'data'}")
-    data = collect("short", "train", out / "data", workers=p.workers, limit=p.collect_routes)
+    with clock.stage("collect"):
+        data = collect("short", "train", out / "data", workers=p.workers, limit=p.collect_routes)
     training = (
         f"{', '.join(map(str, p.bc_stage_steps))} optimizer steps"
         if p.bc_stage_steps
@@ -153,13 +196,14 @@ def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
         routes=p.dagger_routes,
         workers=p.workers,
     )
-    dagger = train_dagger(
-        out / "data",
-        out / "bc",
-        BCConfig(model_preset=p.model_preset),
-        dagger_cfg,
-        model_overrides={"path_base": p.path_base},
-    )
+    with clock.stage("dagger"):
+        dagger = train_dagger(
+            out / "data",
+            out / "bc",
+            BCConfig(model_preset=p.model_preset),
+            dagger_cfg,
+            model_overrides={"path_base": p.path_base},
+        )
     bc = dagger["stages"][-1]["train"]
     runs = f"{len(p.ppo_seeds)} runs at once, their greedy soup" if len(p.ppo_seeds) > 1 else "one run"
     what = "" if p.ppo_train_planner else ", the crash map and the critic only"
@@ -175,7 +219,8 @@ def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
         crash_lr=p.ppo_crash_lr,
         critic_warmup_iters=p.ppo_critic_warmup_iters,
     )
-    ppo = finetune(out / "bc", out / "ppo", ppo_cfg)
+    with clock.stage("finetune"):
+        ppo = finetune(out / "bc", out / "ppo", ppo_cfg)
     summaries = {}
     drivers = {
         "expert": "expert",
@@ -189,15 +234,17 @@ def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
         drivers["ppo-nomap"] = f"ppo-nomap:{out / 'ppo'}"
     for name, driver in drivers.items():
         _stage(4, f"evaluate {name} on short/test -> {out / 'eval' / name}")
-        summaries[name] = evaluate(
-            driver, "short", "test", out / "eval" / name, workers=p.workers, limit=p.eval_routes
-        )
+        with clock.stage(f"evaluate {name}"):
+            summaries[name] = evaluate(
+                driver, "short", "test", out / "eval" / name, workers=p.workers, limit=p.eval_routes
+            )
     probed = {name: d for name, d in drivers.items() if name != "lane-follower"}
     _stage(5, f"probes: {len(PROBES)} analyses, {' vs '.join(probed)} -> {out / 'probes'}")
     probes_done = out / "probes" / "done.json"
-    if not probes_done.exists():
-        run_probes(list(PROBES), list(probed.values()), out / "probes", p.probe_seeds)
-        atomic.write_json(probes_done, {"seeds": p.probe_seeds})
+    with clock.stage("probes"):
+        if not probes_done.exists():
+            run_probes(list(PROBES), list(probed.values()), out / "probes", p.probe_seeds)
+            atomic.write_json(probes_done, {"seeds": p.probe_seeds})
     _stage(6, f"report -> {out / 'report.md'}")
     epochs = sum(st["train"]["epochs"] for st in dagger["stages"])
     preamble = (
@@ -210,7 +257,10 @@ def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
         preamble += (
             " PlanT's weights stay BC's, so with its crash map at identity the PPO model is the BC model."
         )
-    write_report([out / "eval" / n for n in drivers], out / "probes", out / "report.md", preamble=preamble)
+    with clock.stage("report"):
+        write_report(
+            [out / "eval" / n for n in drivers], out / "probes", out / "report.md", preamble=preamble
+        )
     result = {
         "preset": preset_name,
         "data": data,
@@ -220,6 +270,10 @@ def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
             k: {m: s[m] for m in ("ds", "rc", "success_rate", "collisions_per_km", "post_crash_m")}
             for k, s in summaries.items()
         },
+        # summed over every run of this folder, so a resumed pipeline's are its whole cost
+        "seconds": clock.record["seconds"],
+        "total_s": clock.record["total_s"],
+        "interrupted": clock.record["interrupted"],
     }
     atomic.write_json(out / "pipeline.json", result)
     return result

@@ -1,4 +1,4 @@
-"""The pipeline end to end on its smoke preset, and its resume."""
+"""The pipeline end to end on its smoke preset, and its resume; its stage clock."""
 
 from __future__ import annotations
 
@@ -7,11 +7,35 @@ from pathlib import Path
 
 import pytest
 
-from plantrl.pipeline import run_pipeline
-
-pytestmark = pytest.mark.slow  # trains every stage
+from plantrl.pipeline import StageClock, run_pipeline
 
 
+def test_stage_clock_sums_over_resumes_and_names_a_killed_stage(tmp_path: Path) -> None:
+    clock = StageClock(tmp_path)
+    with clock.stage("collect"):
+        pass
+    with pytest.raises(KeyboardInterrupt), clock.stage("dagger"):
+        raise KeyboardInterrupt  # the process dies here; the file still names the stage
+    assert json.loads((tmp_path / "timings.json").read_text())["running"] == "dagger"
+    resumed = StageClock(tmp_path)
+    with resumed.stage("dagger"):
+        pass
+    record = json.loads((tmp_path / "timings.json").read_text())
+    assert record["runs"] == 2 and record["interrupted"] == ["dagger"] and "running" not in record
+    assert set(record["seconds"]) == {"collect", "dagger"}
+    assert record["total_s"] == pytest.approx(sum(record["seconds"].values()), abs=0.11)
+
+
+def test_stage_clock_refuses_a_foreign_timings_file(tmp_path: Path) -> None:
+    (tmp_path / "timings.json").write_text('{"seconds": {}}')
+    with pytest.raises(ValueError, match="timings.json: not a pipeline timings file"):
+        StageClock(tmp_path)
+    (tmp_path / "timings.json").write_text("{")
+    with pytest.raises(ValueError, match="timings.json: not JSON"):
+        StageClock(tmp_path)
+
+
+@pytest.mark.slow  # trains every stage
 def test_smoke_pipeline_runs_end_to_end_and_resumes(tmp_path: Path) -> None:
     out = tmp_path / "p"
     result = run_pipeline("smoke", out)
@@ -26,5 +50,9 @@ def test_smoke_pipeline_runs_end_to_end_and_resumes(tmp_path: Path) -> None:
     assert "With its crash map at identity" in report  # the verdicts read the nomap driver
     assert report.count("**Verdict.**") == 8  # every probe ran and was judged
     assert (out / "probes" / "post_crash" / "plot.png").exists()
+    stages = {"collect", "dagger", "finetune", "probes", "report"}
+    assert stages | {f"evaluate {d}" for d in ("expert", "bc", "ppo")} <= set(result["seconds"])
+    assert result["total_s"] > 0 and result["interrupted"] == []
     again = run_pipeline("smoke", out)  # every stage is complete: nothing is redone
     assert again["eval"] == result["eval"]
+    assert json.loads((out / "timings.json").read_text())["runs"] == 2
