@@ -7,10 +7,15 @@ from pathlib import Path
 
 import pytest
 
+from plantrl import pipeline
 from plantrl.pipeline import StageClock, run_pipeline
 
 
-def test_stage_clock_sums_over_resumes_and_names_a_killed_stage(tmp_path: Path) -> None:
+def test_stage_clock_sums_over_resumes_and_names_a_killed_stage(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    ticks = iter(range(0, 1000, 2))  # every reading of the clock is 2 s after the last
+    monkeypatch.setattr(pipeline.time, "perf_counter", lambda: float(next(ticks)))
     clock = StageClock(tmp_path)
     with clock.stage("collect"):
         pass
@@ -20,10 +25,12 @@ def test_stage_clock_sums_over_resumes_and_names_a_killed_stage(tmp_path: Path) 
     resumed = StageClock(tmp_path)
     with resumed.stage("dagger"):
         pass
+    with resumed.stage("collect"):  # a resumed stage adds to what it spent before
+        pass
     record = json.loads((tmp_path / "timings.json").read_text())
     assert record["runs"] == 2 and record["interrupted"] == ["dagger"] and "running" not in record
-    assert set(record["seconds"]) == {"collect", "dagger"}
-    assert record["total_s"] == pytest.approx(sum(record["seconds"].values()), abs=0.11)
+    # the killed attempt's seconds are lost: dagger counts its resumed attempt only
+    assert record["seconds"] == {"collect": 4.0, "dagger": 2.0} and record["total_s"] == 6.0
 
 
 def test_stage_clock_refuses_a_foreign_timings_file(tmp_path: Path) -> None:
