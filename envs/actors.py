@@ -115,6 +115,9 @@ class Actors:
     # rule-bearing behaviour (envs/rules.py)
     solid: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))  # takes part in contact
     lat_offset: np.ndarray = field(default_factory=lambda: np.zeros(0))  # m left of its lane's centre
+    # brakes for vehicles whose body is in the strip it sweeps at its offset, whatever their
+    # lane (CARLA's BasicAgent with an offset, as InvadingActorFlow drives; envs/traffic.py)
+    checks_path: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
     next_lane: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))  # chosen turn, -1 none
     speed_factor: np.ndarray = field(
         default_factory=lambda: np.zeros(0)
@@ -170,6 +173,7 @@ class Actors:
             "wreck_since": np.inf,
             "solid": behaviour != Behaviour.SIGNAL,
             "lat_offset": 0.0,
+            "checks_path": False,
             "next_lane": -1,
             "speed_factor": 1.0,
             "exempt_limit": kind == Kind.EMERGENCY_CAR,

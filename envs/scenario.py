@@ -717,6 +717,7 @@ def _build_traffic(spec, table, lanes, actors, rng, draw, limit, ego_s: float) -
             )
             if invading:
                 actors.lat_offset[start:] = invading  # left of their lane: over the centre line
+                actors.checks_path[start:] = True
 
 
 def _build_actor(spec, a: ActorSpec, table, lanes, actors: Actors, rules: RuleSpec, draw) -> None:

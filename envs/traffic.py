@@ -46,6 +46,15 @@ MAX_SPEED = 40.0
 MIN_SPEED = -40.0
 NEIGHBOUR_MARGIN = 1.0
 
+# Not in highway-env: the obstacle test of CARLA's BasicAgent when its lateral offset takes
+# its body over the lane line (``_vehicle_obstacle_detected`` with bounding boxes, as
+# scenario_runner's InvadingActorFlow drives its cars): a vehicle is an obstacle when its
+# body overlaps the strip the car sweeps at that offset, whatever lane it is on, and its
+# centre is at most base + ratio x speed ahead (InvadingActorFlow's base_vehicle_threshold
+# 10 m and detection_speed_ratio 2).
+PATH_CHECK_BASE_M = 10.0
+PATH_CHECK_SPEED_RATIO = 2.0
+
 
 def clip(x: np.ndarray, lo: float | np.ndarray, hi: float | np.ndarray) -> np.ndarray:
     """``np.clip`` without its dispatch overhead (it dominates on arrays of 50)."""
@@ -189,18 +198,66 @@ def neighbours(
     return front, rear
 
 
+def path_obstacles(
+    cand: Candidates,
+    lanes: LaneTable,
+    connected: ConnectedLanes,
+    who: np.ndarray,
+    lane: np.ndarray,
+    offset: np.ndarray,
+    seen: np.ndarray,
+    blind: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """For each query (candidate ``who[q]`` on ``lane[q]``, driving ``offset[q]`` m left of
+    its centre), the nearest candidate among ``seen`` whose body overlaps the strip the
+    query sweeps and whose centre lies ahead within ``PATH_CHECK_BASE_M +
+    PATH_CHECK_SPEED_RATIO * speed``; -1 where there is none. Also returns the distance
+    along the query's lane, continued onto the lanes connected to it so that it holds
+    around a bend. ``blind`` queries do not see the ego."""
+    s = cand.s[:, lane].T  # (Q, M) in each query's lane frame
+    r = cand.r[:, lane].T
+    length = lanes.length[lane][:, None]
+    inside = (s >= 0) & (s <= length)
+    for k in range(1, connected.lane.shape[1]):
+        lk = connected.lane[lane, k]
+        valid = lk >= 0
+        lk_safe = np.where(valid, lk, lane)
+        s_k, r_k = cand.s[:, lk_safe].T, cand.r[:, lk_safe].T
+        take = ~inside & valid[:, None] & (s_k >= 0) & (s_k <= lanes.length[lk_safe][:, None])
+        s = np.where(take, s_k + connected.offset[lane, k][:, None], s)
+        r = np.where(take, r_k, r)
+        inside |= take
+    ahead = s - cand.s[who, lane][:, None]
+    reach = PATH_CHECK_BASE_M + PATH_CHECK_SPEED_RATIO * np.maximum(cand.speed[who], 0.0)
+    overlap = np.abs(r - offset[:, None]) < (cand.width[None, :] + cand.width[who][:, None]) / 2
+    hit = overlap & seen[None, :] & (ahead > 0) & (ahead <= reach[:, None])
+    hit[np.arange(who.shape[0]), who] = False
+    if blind is not None and blind.any() and cand.is_ego is not None:
+        hit[np.ix_(np.flatnonzero(blind), np.flatnonzero(cand.is_ego))] = False
+    dist = np.where(hit, ahead, np.inf)  # M >= 1: every query is a candidate itself
+    nearest = np.argmin(dist, axis=1)
+    gap = dist[np.arange(who.shape[0]), nearest]
+    return np.where(np.isfinite(gap), nearest, -1), gap
+
+
 def idm_acceleration(
-    cand: Candidates, lanes: LaneTable, ego: np.ndarray, front: np.ndarray, delta: np.ndarray
+    cand: Candidates,
+    lanes: LaneTable,
+    ego: np.ndarray,
+    front: np.ndarray,
+    delta: np.ndarray,
+    distance: np.ndarray | None = None,
 ) -> np.ndarray:
     """``IDMVehicle.acceleration(ego_vehicle, front_vehicle)`` with the caller's ``delta``.
 
     ``ego`` or ``front`` may be -1 (no vehicle). A non-vehicle ``ego`` gets 0, as in highway-env.
+    ``distance`` replaces highway-env's gap along the ego's current lane where it is given.
     """
     ego_safe = np.maximum(ego, 0)
     acc = COMFORT_ACC_MAX * (1 - np.power(cand.speed_ratio[ego_safe], delta))
     has_front = front >= 0
     front_safe = np.maximum(front, 0)
-    d = cand.s[front_safe, cand.lane[ego_safe]] - cand.s_own[ego_safe]
+    d = cand.s[front_safe, cand.lane[ego_safe]] - cand.s_own[ego_safe] if distance is None else distance
     gap = desired_gap(cand, ego_safe, front_safe)
     ratio = gap / not_zero(d)
     acc = acc - np.where(has_front, COMFORT_ACC_MAX * ratio * ratio, 0.0)
@@ -238,6 +295,8 @@ def decide(
     acc_cap: np.ndarray | None = None,
     narrow: np.ndarray | None = None,
     blind: np.ndarray | None = None,
+    checks_path: np.ndarray | None = None,
+    path_seen: np.ndarray | None = None,
 ) -> TrafficDecision:
     """One ``IDMVehicle.act`` for every IDM vehicle at once.
 
@@ -246,7 +305,9 @@ def decide(
     Beyond highway-env, for the rule-bearing actors (``envs/rules.py``): ``lat_offset`` (m,
     left of the lane centre) shifts the lateral controller's target, ``acc_cap`` bounds the
     acceleration (stopping at lines), ``narrow`` marks emergency vehicles squeezing past and
-    ``blind`` those that do not see the ego.
+    ``blind`` those that do not see the ego. ``checks_path`` marks cars that also brake, by
+    IDM, for the nearest candidate in ``path_seen`` (M,) within their swept strip at
+    ``lat_offset`` (``path_obstacles``).
     """
     target_before = target_lane
     target_lane = target_lane.copy()
@@ -328,6 +389,16 @@ def decide(
         acc_t = idm_acceleration(cand, lanes, idm[moving], front_t, delta[moving])
         acc = acc.copy()
         acc[moving] = np.minimum(acc[moving], acc_t)
+    if checks_path is not None and checks_path.any():
+        assert lat_offset is not None and path_seen is not None, "checks_path needs lat_offset and path_seen"
+        k = np.flatnonzero(checks_path)
+        blind_k = None if blind is None else blind[k]
+        obstacle, dist = path_obstacles(
+            cand, lanes, connected, idm[k], lane[k], lat_offset[k], path_seen, blind_k
+        )
+        acc_path = idm_acceleration(cand, lanes, idm[k], obstacle, delta[k], distance=dist)
+        acc = acc.copy()
+        acc[k] = np.minimum(acc[k], acc_path)
     if acc_cap is not None:
         acc = np.minimum(acc, acc_cap)
     acc = clip(acc, -ACC_MAX, ACC_MAX)

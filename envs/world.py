@@ -35,6 +35,7 @@ _EGO, _IDM, _STILL, _WRECK, _WALKER = (
     int(b) for b in (Behaviour.EGO, Behaviour.IDM, Behaviour.STILL, Behaviour.WRECK, Behaviour.WALKER)
 )
 _LAYOUT = int(ObjectClass.LAYOUT)
+_VEHICLE, _EMERGENCY = int(ObjectClass.VEHICLE), int(ObjectClass.EMERGENCY)
 FOLLOW_ROAD_MARGIN = 2.5  # highway-env switches lanes VEHICLE_LENGTH / 2 before the end
 LEAVE_MARGIN = 5.0  # traffic past the end of a dead-end lane by this much leaves the world
 OUT_OF_LANE_MARGIN = 0.5  # CARLA's ALLOWED_OUT_DISTANCE
@@ -60,6 +61,7 @@ class _Rows:
     traffic_and_wrecks: np.ndarray
     candidates: np.ndarray  # rows traffic reacts to: alive, not layout
     candidate_is_vehicle: np.ndarray
+    candidate_is_car_body: np.ndarray  # cars of any behaviour (parked, wrecked, the ego): CARLA's vehicles
     idm_slot: np.ndarray  # position of each IDM row among the candidates
 
     @classmethod
@@ -79,6 +81,7 @@ class _Rows:
             traffic_and_wrecks=np.concatenate([idm, wreck]),
             candidates=candidates,
             candidate_is_vehicle=(b == _IDM) | (b == _EGO),
+            candidate_is_car_body=np.isin(a.cls[candidates], (_VEHICLE, _EMERGENCY)),
             idm_slot=slot[idm],
         )
 
@@ -210,6 +213,8 @@ class World:
                 acc_cap=cap,
                 narrow=narrow,
                 blind=blind,
+                checks_path=a.checks_path[idm_rows],
+                path_seen=rows.candidate_is_car_body,
             )
             a.target_lane[idm_rows] = decision.target_lane
             a.timer[idm_rows] = decision.timer

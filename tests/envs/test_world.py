@@ -10,7 +10,16 @@ from plantrl.envs.controllers import Control
 from plantrl.envs.env import PlanTDrivingEnv
 from plantrl.envs.events import StepEvents
 from plantrl.envs.lanes import LaneTable
-from plantrl.envs.scenes import Scene, add_car, add_ego, add_static, kmh, one_way_road, route_lanes
+from plantrl.envs.scenes import (
+    Scene,
+    add_car,
+    add_ego,
+    add_static,
+    kmh,
+    one_way_road,
+    route_lanes,
+    two_way_road,
+)
 from plantrl.envs.scripted import route_plan
 from plantrl.envs.world import World, WorldConfig
 
@@ -134,3 +143,36 @@ def _route(table: LaneTable, lanes):
     from plantrl.envs.route import Route
 
     return Route.from_lanes(table, [table.position_of[lane] for lane in lanes])
+
+
+def _invading_car_meets_a_standing_ego(offset: float, checks_path: bool) -> tuple[World, int, int]:
+    """An oncoming car cutting ``offset`` m over toward the centre line meets an ego that
+    stands in the middle of a 90-degree bend, 0.4 m left of its lane's centre."""
+    net, fwd, onc = two_way_road([("straight", 60.0), ("arc", 45.0, -90.0), ("straight", 120.0)])
+    table = LaneTable.from_network(net)
+    ego_route = route_lanes(net, fwd[0], fwd[-1], 0)
+    ego = add_ego(actors := Actors(), table, ego_route[1], 35.0, lateral=0.4)
+    car = add_car(actors, table, route_lanes(net, onc[0], onc[-1], 0)[0], 60.0, speed=8.3, lane_change=False)
+    actors.lat_offset[car], actors.checks_path[car] = offset, checks_path
+    world = World(net, actors, _route(table, ego_route), WorldConfig())
+    for _ in range(int(30 / 0.05)):
+        world.tick(Control(0.0, 0.0, 1.0))
+    return world, ego, car
+
+
+def test_an_invading_car_stops_for_an_ego_in_its_swept_path_as_carlas_basic_agent_does() -> None:
+    # 2 m over: its body overlaps the ego's by 0.45 m; it sees the ego round the bend and
+    # stops at IDM's jam distance instead of running into it
+    world, ego, car = _invading_car_meets_a_standing_ego(2.0, checks_path=True)
+    a = world.actors
+    assert a.behaviour[car] == Behaviour.IDM and world.traffic_collisions == 0
+    assert a.speed[car] < 0.1
+    assert 8.0 < float(np.linalg.norm(a.position[car] - a.position[ego])) < 16.0
+    # the same car driving by highway-env's lane-bound IDM alone does not see the ego
+    world, _, car = _invading_car_meets_a_standing_ego(2.0, checks_path=False)
+    assert world.actors.behaviour[car] == Behaviour.WRECK
+    # 1 m over leaves 0.55 m between the bodies: the ego is not in its path and it drives by
+    world, ego, car = _invading_car_meets_a_standing_ego(1.0, checks_path=True)
+    a = world.actors
+    assert a.behaviour[car] == Behaviour.IDM and a.speed[car] > 7.5
+    assert float(np.linalg.norm(a.position[car] - a.position[ego])) > 60.0

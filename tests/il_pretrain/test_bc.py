@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from collections.abc import Callable
@@ -103,6 +104,18 @@ def test_train_bc_writes_a_run_and_resumes_on_the_same_curve_after_a_kill(
     assert np.isclose(resumed["loss"], full["loss"], rtol=1e-5)
     with pytest.raises(ValueError, match="another model config"):
         train_bc(dataset, tmp_path / "full", BCConfig(model_preset="quick", epochs=1))
+
+
+def test_the_same_seed_and_step_count_rebuild_the_weights_bit_for_bit(dataset: Path, tmp_path: Path) -> None:
+    # what makes a DAgger or PPO result rebuildable on one machine: no timing or thread
+    # nondeterminism reaches the weights (other CPUs may round differently)
+    cfg = BCConfig(model_preset="tiny", steps=12, batch_size=32)
+    weights = {}
+    for name, seed in (("a", 0), ("b", 0), ("c", 1)):
+        train_bc(dataset, tmp_path / name, dataclasses.replace(cfg, seed=seed))
+        weights[name] = torch.load(tmp_path / name / "model.pt", weights_only=True)["state_dict"]
+    assert all(torch.equal(weights["a"][k], weights["b"][k]) for k in weights["a"])
+    assert any(not torch.equal(weights["a"][k], weights["c"][k]) for k in weights["a"])
 
 
 @pytest.mark.slow
