@@ -390,12 +390,12 @@ def decide(
         acc = acc.copy()
         acc[moving] = np.minimum(acc[moving], acc_t)
     if checks_path is not None and checks_path.any():
-        assert lat_offset is not None and path_seen is not None, "checks_path needs lat_offset and path_seen"
+        assert path_seen is not None, "checks_path needs path_seen"
         k = np.flatnonzero(checks_path)
         blind_k = None if blind is None else blind[k]
-        obstacle, dist = path_obstacles(
-            cand, lanes, connected, idm[k], lane[k], lat_offset[k], path_seen, blind_k
-        )
+        # the world passes no offsets when none is set: the strip is then the car's own lane
+        offset_k = np.zeros(k.size) if lat_offset is None else lat_offset[k]
+        obstacle, dist = path_obstacles(cand, lanes, connected, idm[k], lane[k], offset_k, path_seen, blind_k)
         acc_path = idm_acceleration(cand, lanes, idm[k], obstacle, delta[k], distance=dist)
         acc = acc.copy()
         acc[k] = np.minimum(acc[k], acc_path)
