@@ -44,6 +44,7 @@ class PipelinePreset:
     ppo_decisions: int  # PPO env steps
     # false: PPO trains the crash map and the critic only, PlanT's weights stay (FinetuneConfig)
     ppo_train_planner: bool
+    ppo_lr: float  # FinetuneConfig.lr, the actor's rate (decaying to 0)
     ppo_eval_every: int  # iterations between closed-loop evaluations on short/val (0: none)
     # FinetuneConfig.crash_injection (the share of PPO training episodes given one crash) and
     # crash_lr: 12 iterations need every episode's crash and a faster map to learn the stop
@@ -77,10 +78,11 @@ PIPELINE_PRESETS = {
         dagger_rounds=1,
         dagger_routes=66,  # 6 per family
         ppo_decisions=6144,
-        # 12 iterations that also train PlanT move its weights by 0.03 % and flip single routes
-        # either way (short/val: DS -0.5 [-3.6, +2.8] against BC, held -0.1 [-0.7, +0.2]);
-        # what they do learn is the crash map (docs/ppo.md)
-        ppo_train_planner=False,
+        # PlanT trained too, at 10x the cpu preset's rate: from one BC, three seeds scored DS
+        # +2.8 to +8.2 on short/val with 70 to 85 % of BC's collisions, where the crash map
+        # alone left both as BC had them (docs/ppo.md, "The main job")
+        ppo_train_planner=True,
+        ppo_lr=1e-4,
         ppo_eval_every=0,
         ppo_crash_injection=1.0,
         ppo_crash_lr=1.0,
@@ -100,6 +102,7 @@ PIPELINE_PRESETS = {
         dagger_routes=660,
         ppo_decisions=92_160,
         ppo_train_planner=True,
+        ppo_lr=1e-5,
         ppo_eval_every=15,
         ppo_crash_injection=0.5,
         ppo_crash_lr=0.5,
@@ -118,6 +121,7 @@ PIPELINE_PRESETS = {
         dagger_routes=11,
         ppo_decisions=64,
         ppo_train_planner=True,  # so that the tests reach the ppo-nomap row
+        ppo_lr=1e-4,
         ppo_eval_every=0,
         ppo_crash_injection=1.0,
         ppo_crash_lr=1.0,
@@ -215,6 +219,7 @@ def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
         batch_size=min(256, p.ppo_n_steps * 4),
         seeds=p.ppo_seeds,
         train_planner=p.ppo_train_planner,
+        lr=p.ppo_lr,
         crash_injection=p.ppo_crash_injection,
         crash_lr=p.ppo_crash_lr,
         critic_warmup_iters=p.ppo_critic_warmup_iters,

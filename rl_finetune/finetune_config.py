@@ -54,7 +54,7 @@ class FinetuneConfig:
     # that the first rollouts drive like the BC model)
     log_std_init: float | None = None
     # false: PlanT's weights (and the log-std) stay as IL left them; PPO trains the crash map
-    # and the critic only (the pipeline's quick preset, whose 12 iterations cannot do more)
+    # and the critic only
     train_planner: bool = True
     critic_warmup_iters: int = 5  # the actor frozen while the fresh value head learns
     bc_coef: float = 1.0  # weight of mean((plan - plan_BC)^2), the guard against forgetting
