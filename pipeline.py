@@ -4,8 +4,8 @@
 Each stage writes into ``OUT/<stage>`` and is skipped when its output is complete, so a
 killed pipeline resumes where it stopped (collection, BC, PPO and evaluation resume inside
 too; the probes rerun as a whole). The result: ``OUT/report.md`` and
-``OUT/eval/{expert,lane-follower,bc,ppo}/summary.json``, and ``ppo-nomap`` (the PPO
-model with its crash map at identity) where PPO trains PlanT's weights too; and
+``OUT/eval/{expert,lane-follower,bc,ppo,ppo-nomap}/summary.json`` (``ppo-nomap``: the PPO
+model with its crash map at identity, what PlanT's weights learned apart from the map); and
 ``OUT/timings.json``, the seconds of each stage summed over resumes.
 """
 
@@ -42,8 +42,6 @@ class PipelinePreset:
     dagger_rounds: int
     dagger_routes: int  # short/train routes the learner drives per round (the first of the data's)
     ppo_decisions: int  # PPO env steps
-    # false: PPO trains the crash map and the critic only, PlanT's weights stay (FinetuneConfig)
-    ppo_train_planner: bool
     ppo_lr: float  # FinetuneConfig.lr, the actor's rate (decaying to 0)
     ppo_eval_every: int  # iterations between closed-loop evaluations on short/val (0: none)
     # FinetuneConfig.crash_injection (the share of PPO training episodes given one crash) and
@@ -78,10 +76,9 @@ PIPELINE_PRESETS = {
         dagger_rounds=1,
         dagger_routes=66,  # 6 per family
         ppo_decisions=6144,
-        # PlanT trained too, at 10x the cpu preset's rate: from one BC, three seeds scored DS
-        # +2.8 to +8.2 on short/val with 70 to 85 % of BC's collisions, where the crash map
-        # alone left both as BC had them (docs/ppo.md, "The main job")
-        ppo_train_planner=True,
+        # 10x the cpu preset's rate: from one BC, three seeds scored DS +2.8 to +8.2 on
+        # short/val with 70 to 85 % of BC's collisions, where the crash map alone (PlanT's
+        # weights held) left both as BC had them (docs/ppo.md, "The main job")
         ppo_lr=1e-4,
         ppo_eval_every=0,
         ppo_crash_injection=1.0,
@@ -101,7 +98,6 @@ PIPELINE_PRESETS = {
         dagger_rounds=2,
         dagger_routes=660,
         ppo_decisions=92_160,
-        ppo_train_planner=True,
         ppo_lr=1e-5,
         ppo_eval_every=15,
         ppo_crash_injection=0.5,
@@ -120,7 +116,6 @@ PIPELINE_PRESETS = {
         dagger_rounds=1,
         dagger_routes=11,
         ppo_decisions=64,
-        ppo_train_planner=True,  # so that the tests reach the ppo-nomap row
         ppo_lr=1e-4,  # quick's
         ppo_eval_every=0,
         ppo_crash_injection=1.0,
@@ -210,15 +205,13 @@ def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
         )
     bc = dagger["stages"][-1]["train"]
     runs = f"{len(p.ppo_seeds)} runs at once, their greedy soup" if len(p.ppo_seeds) > 1 else "one run"
-    what = "" if p.ppo_train_planner else ", the crash map and the critic only"
-    _stage(3, f"finetune: PPO for {p.ppo_decisions} decisions ({runs}{what}) -> {out / 'ppo'}")
+    _stage(3, f"finetune: PPO for {p.ppo_decisions} decisions ({runs}) -> {out / 'ppo'}")
     ppo_cfg = FinetuneConfig(
         total_decisions=p.ppo_decisions,
         n_steps=p.ppo_n_steps,
         eval_every=p.ppo_eval_every,
         batch_size=min(256, p.ppo_n_steps * 4),
         seeds=p.ppo_seeds,
-        train_planner=p.ppo_train_planner,
         lr=p.ppo_lr,
         crash_injection=p.ppo_crash_injection,
         crash_lr=p.ppo_crash_lr,
@@ -232,11 +225,9 @@ def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
         "lane-follower": "lane-follower",
         "bc": f"bc:{out / 'bc'}",
         "ppo": f"ppo:{out / 'ppo'}",
+        # what PlanT's weights learned apart from the two-number crash map
+        "ppo-nomap": f"ppo-nomap:{out / 'ppo'}",
     }
-    if p.ppo_train_planner:
-        # what PlanT's weights learned apart from the two-number crash map; without planner
-        # training this model drives exactly as BC does, so it is left out
-        drivers["ppo-nomap"] = f"ppo-nomap:{out / 'ppo'}"
     for name, driver in drivers.items():
         _stage(4, f"evaluate {name} on short/test -> {out / 'eval' / name}")
         with clock.stage(f"evaluate {name}"):
@@ -256,12 +247,8 @@ def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
         f"Pipeline preset `{preset_name}`: data {data['samples']} samples from {data['kept_routes']} routes; "
         f"BC `{p.model_preset}` (path base `{p.path_base}`) with {p.dagger_rounds} DAgger round(s), "
         f"{epochs:.1f} epochs in all; PPO {ppo['decisions']} decisions "
-        f"({ppo['iterations']} iterations), {runs}{what}."
+        f"({ppo['iterations']} iterations), {runs}."
     )
-    if not p.ppo_train_planner:
-        preamble += (
-            " PlanT's weights stay BC's, so with its crash map at identity the PPO model is the BC model."
-        )
     with clock.stage("report"):
         write_report(
             [out / "eval" / n for n in drivers], out / "probes", out / "report.md", preamble=preamble
