@@ -76,9 +76,10 @@ PIPELINE_PRESETS = {
         dagger_rounds=1,
         dagger_routes=66,  # 6 per family
         ppo_decisions=6144,
-        # 10x the cpu preset's rate: from one BC, three seeds scored DS +2.8 to +8.2 on
-        # short/val with 70 to 85 % of BC's collisions, where the crash map alone (PlanT's
-        # weights held) left both as BC had them (docs/ppo.md, "The main job")
+        # 10x the cpu preset's rate: nine runs from three BC models scored DS +2.8 and 5.4
+        # collisions fewer than their BC on short/val on average, the best mean DS of four
+        # settings, where the crash map alone (PlanT's weights held) left both as BC had them
+        # (docs/ppo.md, "The main job")
         ppo_lr=1e-4,
         ppo_eval_every=0,
         ppo_crash_injection=1.0,
