@@ -69,6 +69,7 @@ class Collision:
     other_kind: str
     impact_speed: float  # |v_ego - v_other| at contact, m/s
     ego_speed: float
+    other_speed: float  # the other actor's, before the contact: 0 for one that had stopped
     ego_standing: bool
     x: float
     y: float
@@ -216,14 +217,14 @@ class EventTracker:
         progress_s: float,
         distance_to_route: float,
         on_route: bool,
-        contacts: list[tuple[int, str, str, float, float, np.ndarray]],
+        contacts: list[tuple[int, str, str, float, float, float, np.ndarray]],
         *,
         ego_xy: np.ndarray,
         traffic_speed: float | None,
     ) -> None:
         """Update with one tick. ``contacts``: (other id, class, kind, impact speed, ego speed
-        at the contact, position); ``ego_xy``: the ego's position; ``traffic_speed``: the
-        mean speed of the background traffic, None when there is none."""
+        and other actor's speed at the contact, position); ``ego_xy``: the ego's position;
+        ``traffic_speed``: the mean speed of the background traffic, None when there is none."""
         cfg = self.cfg
         self.odometer += moved_m
         out.driven_m += moved_m
@@ -235,7 +236,7 @@ class EventTracker:
         if distance_to_route >= cfg.route_deviation_soft_m:
             self.far_total += moved_m
         driving_after_crash = bool(self.pending_crash)  # since an earlier tick's collision
-        for other_id, other_class, other_kind, impact, speed_at_contact, pos in contacts:
+        for other_id, other_class, other_kind, impact, speed_at_contact, other_speed, pos in contacts:
             standing = speed_at_contact < STANDING_SPEED
             memory = self.standing if standing else self.counted
             if memory.ignores(other_id, ego_xy):
@@ -249,6 +250,7 @@ class EventTracker:
                     other_kind,
                     float(impact),
                     float(speed_at_contact),
+                    float(other_speed),
                     standing,
                     float(pos[0]),
                     float(pos[1]),

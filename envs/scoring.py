@@ -21,18 +21,22 @@ Per route (FACTS.md):
 - collisions while the ego stands (below 0.1 m/s) are kept apart
   (``standing_collisions``) and carry no penalty;
 - ``post_crash_m`` (ours): per counted collision, the distance from the impact to the first
-  moment the ego is below 0.1 m/s, or to the end of the episode if it never stopped.
+  moment the ego is below 0.1 m/s, or to the end of the episode if it never stopped;
+- ``into_standing_vehicles`` (ours): the counted collisions whose other actor is a vehicle
+  (emergency vehicles included) that stood (below 0.1 m/s) before the contact: a parked car,
+  a wreck, or a car that had stopped in a queue or for the ego. It tells running into a car
+  that waits apart from being hit by one that drives, which DS does not.
 """
 
 from __future__ import annotations
 
 from collections import defaultdict
-from dataclasses import asdict, dataclass, field
+from dataclasses import MISSING, asdict, dataclass, field, fields
 from typing import Any
 
 import numpy as np
 
-from plantrl.envs.events import how_it_ended
+from plantrl.envs.events import STANDING_SPEED, how_it_ended
 
 COLLISION_FACTOR = {"pedestrian": 0.5, "vehicle": 0.6, "emergency": 0.6, "static": 0.65, "layout": 0.65}
 RULE_FACTOR = {"red_lights": 0.7, "stop_signs": 0.8, "scenario_timeouts": 0.7, "failed_to_yield": 0.7}
@@ -72,6 +76,8 @@ class RouteResult:
     post_crash_m: list[float]
     ended_by: str
     sim_time_s: float
+    # None: a route read from a routes.jsonl written without it
+    into_standing_vehicles: int | None = None
     extra: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
@@ -83,7 +89,8 @@ class RouteResult:
     def from_dict(cls, d: dict[str, Any]) -> RouteResult:
         d = dict(d)
         d["is_"] = d.pop("is")
-        missing = sorted({f for f in cls.__dataclass_fields__ if f != "extra"} - set(d))
+        required = {f.name for f in fields(cls) if f.default is MISSING and f.default_factory is MISSING}
+        missing = sorted(required - set(d))
         if missing:
             raise ValueError(
                 f"route {d.get('scenario')}/{d.get('seed')} was scored by another plantrl (no "
@@ -111,6 +118,11 @@ def route_result(
     rc = float(min(max(last["progress_pct"], 0.0), 100.0))
     counted = [c for s in steps for c in s["collisions"] if not c["ego_standing"]]
     standing = sum(1 for s in steps for c in s["collisions"] if c["ego_standing"])
+    into_standing = sum(
+        1
+        for c in counted
+        if collision_class(c["other_class"]) == "vehicle" and c["other_speed"] < STANDING_SPEED
+    )
     counts: dict[str, int] = {}
     by_factor: dict[float, int] = defaultdict(int)
     for c in counted:
@@ -152,6 +164,7 @@ def route_result(
         success=bool(last["completed"] and infraction_free),
         collisions=counts,
         standing_collisions=standing,
+        into_standing_vehicles=into_standing,
         outside_lanes_pct=outside,
         outside_lanes_m=float(last["outside_lanes_m"]),
         min_speed_pct=min_speed,

@@ -293,16 +293,17 @@ class World:
             a.target_lane[row] = self.lanes.position_of[nxt]
         return left
 
-    def _resolve_contacts(self, moved: np.ndarray) -> list[tuple[int, float, float, np.ndarray]]:
+    def _resolve_contacts(self, moved: np.ndarray) -> list[tuple[int, float, float, float, np.ndarray]]:
         """Find and resolve contacts of moving actors. Returns the ego's (other row, impact
-        speed, ego speed before the contact, contact position) for this tick."""
+        speed, ego speed and other actor's speed before the contact, contact position) for
+        this tick."""
         a = self.actors
         if moved.size == 0:
             return []
         moving = np.zeros(len(a), dtype=bool)
         moving[moved] = True
         pairs = candidate_pairs(a.position, 0.5 * np.hypot(a.length, a.width), self._rows().alive, moving)
-        ego_hits: list[tuple[int, float, float, np.ndarray]] = []
+        ego_hits: list[tuple[int, float, float, float, np.ndarray]] = []
         for _ in range(3):  # a few passes so the ego ends up free of every body it touches
             found = find_contacts(a.position, a.heading, a.length, a.width, pairs=pairs)
             if len(found) == 0:
@@ -325,7 +326,7 @@ class World:
         j: int,
         normal: np.ndarray,
         depth: float,
-        ego_hits: list[tuple[int, float, float, np.ndarray]],
+        ego_hits: list[tuple[int, float, float, float, np.ndarray]],
     ) -> None:
         a = self.actors
         mi, mj = self._movable(i), self._movable(j)
@@ -342,7 +343,13 @@ class World:
             v_e = a.speed[e] * np.array([np.cos(a.heading[e]), np.sin(a.heading[e])])
             v_o = a.speed[other] * np.array([np.cos(a.heading[other]), np.sin(a.heading[other])])
             ego_hits.append(
-                (other, float(np.linalg.norm(v_e - v_o)), float(a.speed[e]), a.position[e].copy())
+                (
+                    other,
+                    float(np.linalg.norm(v_e - v_o)),
+                    float(a.speed[e]),
+                    float(a.speed[other]),
+                    a.position[e].copy(),
+                )
             )
             wheel = float(np.clip(a.steering[e], -1, 1)) * self.cfg.ego.max_wheel_angle
             slip = float(np.arctan(0.5 * np.tan(wheel)))
@@ -432,7 +439,7 @@ class World:
         return bool(np.any(inside & allowed)), dist
 
     def _ego_events(
-        self, events: StepEvents, moved_m: float, hits: list[tuple[int, float, float, np.ndarray]]
+        self, events: StepEvents, moved_m: float, hits: list[tuple[int, float, float, float, np.ndarray]]
     ) -> None:
         assert self.ego is not None and self.route is not None and self.tracker is not None
         a = self.actors
@@ -447,9 +454,10 @@ class World:
                 Kind(int(a.kind[row])).name.lower(),
                 impact,
                 speed,
+                other_speed,
                 pos,
             )
-            for row, impact, speed, pos in hits
+            for row, impact, speed, other_speed, pos in hits
         ]
         self.tracker.tick(
             events,

@@ -126,18 +126,20 @@ def evaluate(
 def results_table(summary: dict[str, Any]) -> str:
     head = (
         "| family | routes | DS | DS w/o min-speed | RC | IS | NDS | SR % | min-speed factor | "
-        "min-speed % | short checkpoints | coll/km veh | ped | static | post-crash m |"
+        "min-speed % | short checkpoints | coll/km veh | ped | static | into standing vehicles | "
+        "post-crash m |"
     )
     rule = "|" + " --- |" * (head.count("|") - 1)
 
     def row(name: str, s: dict[str, Any]) -> str:
         c = s["collisions_per_km"]
+        standing = s.get("into_standing_vehicles")
         return (
             f"| {name} | {s['routes']} | {s['ds']:.1f} | {s['ds_without_min_speed']:.1f} | {s['rc']:.1f} | "
             f"{s['is']:.3f} | {s['nds']:.1f} | {s['success_rate']:.1f} | {s['min_speed_factor']:.3f} | "
             f"{s['min_speed_pct']:.1f} | {s['min_speed_infractions']} | "
             f"{c['vehicle']:.2f} | {c['pedestrian']:.2f} | {c['static']:.2f} | "
-            f"{s['post_crash_m']:.2f} |"
+            f"{'-' if standing is None else standing} | {s['post_crash_m']:.2f} |"
         )
 
     lines = [

@@ -34,6 +34,7 @@ def _summary(results: list[RouteResult]) -> dict[str, Any]:
         per_km[cls] = n / km if km > 0 else 0.0
     per_km["all"] = sum(per_km[c] for c in COLLISION_CLASSES)
     post = [d for r in results for d in r.post_crash_m]
+    standing_hits = [r.into_standing_vehicles for r in results if r.into_standing_vehicles is not None]
     checkpoints = [p for r in results for p in r.min_speed_pct]
     return {
         "routes": len(results),
@@ -52,6 +53,8 @@ def _summary(results: list[RouteResult]) -> dict[str, Any]:
         "collisions_per_km": per_km,
         "post_crash_m": float(np.mean(post)) if post else 0.0,
         "collisions": int(sum(sum(r.collisions.values()) for r in results)),
+        # None when a route lacks it (RouteResult.into_standing_vehicles)
+        "into_standing_vehicles": int(sum(standing_hits)) if len(standing_hits) == len(results) else None,
         "red_lights": int(sum(r.red_lights for r in results)),
         "stop_signs": int(sum(r.stop_signs for r in results)),
         "failed_to_yield": int(sum(r.failed_to_yield for r in results)),

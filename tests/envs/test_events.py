@@ -15,7 +15,7 @@ from plantrl.envs.scripted import route_plan
 
 
 def _contact(other: int = 7, ego_speed: float = 3.0):
-    return [(other, "vehicle", "car", 3.0, ego_speed, np.zeros(2))]
+    return [(other, "vehicle", "car", 3.0, ego_speed, 0.0, np.zeros(2))]
 
 
 class _Drive:
@@ -83,7 +83,7 @@ def test_a_20_m_fence_scrape_counts_once_per_5_m() -> None:
     counted_at = []
     while d.x < 20.0 - 1e-9:
         before = d.counted
-        d.tick([(100 + int((d.x + 0.25) // 4.0), "layout", "fence", 5.0, 5.0, np.zeros(2))])
+        d.tick([(100 + int((d.x + 0.25) // 4.0), "layout", "fence", 5.0, 5.0, 0.0, np.zeros(2))])
         if d.counted > before:
             counted_at.append(round(d.x, 2))
     assert counted_at == [0.25, 5.5, 10.75, 16.0]

@@ -79,6 +79,7 @@ def test_collision_is_one_event_no_pass_through_and_ego_drives_on() -> None:
     hit = collisions[0]
     assert hit["other_class"] == "vehicle" and hit["other_kind"] == "parked_car"
     assert hit["impact_speed"] > 5.0 and not hit["ego_standing"]
+    assert hit["other_speed"] == 0.0  # a parked car: the ego ran into a standing vehicle
     a = world.actors
     assert a.behaviour[target] == Behaviour.WRECK
     # full control after the crash, no forced braking: steer right, away from it, and pass
@@ -136,6 +137,7 @@ def test_collision_while_ego_stands_is_flagged() -> None:
     assert len(events.collisions) == 1
     assert events.collisions[0].ego_standing
     assert events.collisions[0].ego_speed < 0.1
+    assert events.collisions[0].other_speed > 5.0  # the car that hit it drove
     assert actors.speed[ego] < 0.5  # pushed a little at most
 
 

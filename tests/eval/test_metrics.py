@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from plantrl.envs.scoring import route_result
+from plantrl.envs.scoring import RouteResult, route_result
 from plantrl.eval.metrics import paired_bootstrap, summarise
 
 
@@ -34,8 +34,8 @@ def _step(t, pct, length=200.0, driven=5.0, **kw):
     return base
 
 
-def _hit(cls, standing=False):
-    return {"other_class": cls, "ego_standing": standing}
+def _hit(cls, standing=False, other_speed=5.0):
+    return {"other_class": cls, "ego_standing": standing, "other_speed": other_speed}
 
 
 def test_clean_completed_route_scores_100_and_succeeds() -> None:
@@ -93,6 +93,27 @@ def test_suite_summary_rates_and_families() -> None:
     assert s["post_crash_m"] == 4.0 and s["stop_signs"] == 1
     assert set(s["per_family"]) == {"A", "B"} and np.isclose(s["per_family"]["B"]["ds"], 40.0)
     assert set(s["per_family"]["A"]) == set(s) - {"per_family"}
+
+
+def test_collisions_into_standing_vehicles_are_counted_apart() -> None:
+    steps = [
+        _step(1, 40, collisions=[_hit("vehicle", other_speed=0.0), _hit("vehicle", other_speed=6.0)]),
+        # an emergency vehicle counts as a vehicle; a static object and a contact while the
+        # ego stood do not count
+        _step(2, 60, collisions=[_hit("emergency", other_speed=0.05), _hit("static", other_speed=0.0)]),
+        _step(3, 60, collisions=[_hit("vehicle", standing=True, other_speed=0.0)]),
+    ]
+    r = route_result("s", "F", 1, steps)
+    assert r.into_standing_vehicles == 2 and r.collisions == {"vehicle": 3, "static": 1}
+    assert summarise([r])["into_standing_vehicles"] == 2
+    # a route scored before the count existed reads back, and the suite's count is unknown
+    old = r.to_dict()
+    del old["into_standing_vehicles"]
+    assert summarise([RouteResult.from_dict(old), r])["into_standing_vehicles"] is None
+    broken = r.to_dict()
+    del broken["rc"]
+    with pytest.raises(ValueError, match="scored by another plantrl"):
+        RouteResult.from_dict(broken)
 
 
 def test_paired_bootstrap_interval() -> None:

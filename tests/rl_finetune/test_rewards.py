@@ -17,6 +17,7 @@ def _collision(other_class: str, impact: float, standing: bool = False) -> Colli
         other_kind="car",
         impact_speed=impact,
         ego_speed=0.0 if standing else impact,
+        other_speed=0.0,
         ego_standing=standing,
         x=0.0,
         y=0.0,
