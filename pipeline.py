@@ -77,7 +77,7 @@ PIPELINE_PRESETS = {
         dagger_routes=66,  # 6 per family
         ppo_decisions=6144,
         # 10x the cpu preset's rate: nine runs from three BC models scored DS +2.8 and 5.4
-        # collisions fewer than their BC on short/val on average, the best mean DS of four
+        # collisions fewer than their BC on short/val on average, the best mean DS of five
         # settings, where the crash map alone (PlanT's weights held) left both as BC had them
         # (docs/ppo.md, "The main job")
         ppo_lr=1e-4,
