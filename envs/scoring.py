@@ -118,16 +118,14 @@ def route_result(
     rc = float(min(max(last["progress_pct"], 0.0), 100.0))
     counted = [c for s in steps for c in s["collisions"] if not c["ego_standing"]]
     standing = sum(1 for s in steps for c in s["collisions"] if c["ego_standing"])
-    into_standing = sum(
-        1
-        for c in counted
-        if collision_class(c["other_class"]) == "vehicle" and c["other_speed"] < STANDING_SPEED
-    )
     counts: dict[str, int] = {}
+    into_standing = 0
     by_factor: dict[float, int] = defaultdict(int)
     for c in counted:
         cls = collision_class(c["other_class"])
         counts[cls] = counts.get(cls, 0) + 1
+        if cls == "vehicle" and c["other_speed"] < STANDING_SPEED:
+            into_standing += 1
         by_factor[COLLISION_FACTOR.get(c["other_class"], 0.65)] += 1
     rules = {key: sum(len(s.get(key, [])) for s in steps) for key in RULE_FACTOR}
     for key, n in rules.items():

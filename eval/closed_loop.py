@@ -133,7 +133,7 @@ def results_table(summary: dict[str, Any]) -> str:
 
     def row(name: str, s: dict[str, Any]) -> str:
         c = s["collisions_per_km"]
-        standing = s.get("into_standing_vehicles")
+        standing = s["into_standing_vehicles"]
         return (
             f"| {name} | {s['routes']} | {s['ds']:.1f} | {s['ds_without_min_speed']:.1f} | {s['rc']:.1f} | "
             f"{s['is']:.3f} | {s['nds']:.1f} | {s['success_rate']:.1f} | {s['min_speed_factor']:.3f} | "
