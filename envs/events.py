@@ -37,6 +37,7 @@ the ego is below 0.1 m/s.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -59,6 +60,18 @@ class EventConfig:
         for name, value in asdict(self).items():
             if not np.isfinite(value) or value < 0:
                 raise ValueError(f"EventConfig.{name} must be a non-negative number, got {value!r}")
+
+
+class Contact(NamedTuple):
+    """One tick's contact of the ego with another actor, as the world reports it."""
+
+    other_id: int
+    other_class: str
+    other_kind: str
+    impact_speed: float  # |v_ego - v_other| at contact, m/s
+    ego_speed: float  # both speeds before the contact
+    other_speed: float
+    position: np.ndarray  # the ego's, after the contact is resolved
 
 
 @dataclass(frozen=True)
@@ -217,14 +230,14 @@ class EventTracker:
         progress_s: float,
         distance_to_route: float,
         on_route: bool,
-        contacts: list[tuple[int, str, str, float, float, float, np.ndarray]],
+        contacts: list[Contact],
         *,
         ego_xy: np.ndarray,
         traffic_speed: float | None,
     ) -> None:
-        """Update with one tick. ``contacts``: (other id, class, kind, impact speed, ego speed
-        and other actor's speed at the contact, position); ``ego_xy``: the ego's position;
-        ``traffic_speed``: the mean speed of the background traffic, None when there is none."""
+        """Update with one tick. ``contacts``: the ego's contacts of this tick; ``ego_xy``: the
+        ego's position; ``traffic_speed``: the mean speed of the background traffic, None when
+        there is none."""
         cfg = self.cfg
         self.odometer += moved_m
         out.driven_m += moved_m
@@ -236,24 +249,24 @@ class EventTracker:
         if distance_to_route >= cfg.route_deviation_soft_m:
             self.far_total += moved_m
         driving_after_crash = bool(self.pending_crash)  # since an earlier tick's collision
-        for other_id, other_class, other_kind, impact, speed_at_contact, other_speed, pos in contacts:
-            standing = speed_at_contact < STANDING_SPEED
+        for c in contacts:
+            standing = c.ego_speed < STANDING_SPEED
             memory = self.standing if standing else self.counted
-            if memory.ignores(other_id, ego_xy):
+            if memory.ignores(c.other_id, ego_xy):
                 continue
-            memory.remember(other_id, t, ego_xy)
+            memory.remember(c.other_id, t, ego_xy)
             out.collisions.append(
                 Collision(
                     t,
-                    other_id,
-                    other_class,
-                    other_kind,
-                    float(impact),
-                    float(speed_at_contact),
-                    float(other_speed),
+                    c.other_id,
+                    c.other_class,
+                    c.other_kind,
+                    float(c.impact_speed),
+                    float(c.ego_speed),
+                    float(c.other_speed),
                     standing,
-                    float(pos[0]),
-                    float(pos[1]),
+                    float(c.position[0]),
+                    float(c.position[1]),
                 )
             )
             self.collision_count += 1

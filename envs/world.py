@@ -15,6 +15,7 @@ One ``World.tick`` is one 20 Hz simulation step:
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from highway_env.road.road import LaneIndex, RoadNetwork
@@ -22,7 +23,7 @@ from highway_env.road.road import LaneIndex, RoadNetwork
 from plantrl.envs.actors import BACKGROUND_TAG, Actors, Behaviour, Kind, ObjectClass
 from plantrl.envs.contact import candidate_pairs, find_contacts, remove_inward_speed
 from plantrl.envs.controllers import Control, EgoModelConfig, ego_step
-from plantrl.envs.events import EventConfig, EventTracker, StepEvents, route_timeout_s
+from plantrl.envs.events import Contact, EventConfig, EventTracker, StepEvents, route_timeout_s
 from plantrl.envs.lanes import LaneTable
 from plantrl.envs.placement import add_car, add_static
 from plantrl.envs.route import Route
@@ -39,6 +40,16 @@ _VEHICLE, _EMERGENCY = int(ObjectClass.VEHICLE), int(ObjectClass.EMERGENCY)
 FOLLOW_ROAD_MARGIN = 2.5  # highway-env switches lanes VEHICLE_LENGTH / 2 before the end
 LEAVE_MARGIN = 5.0  # traffic past the end of a dead-end lane by this much leaves the world
 OUT_OF_LANE_MARGIN = 0.5  # CARLA's ALLOWED_OUT_DISTANCE
+
+
+class _EgoHit(NamedTuple):
+    """A contact of the ego found while resolving one tick (``Contact`` by actor row)."""
+
+    row: int
+    impact_speed: float
+    ego_speed: float
+    other_speed: float
+    position: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -293,17 +304,15 @@ class World:
             a.target_lane[row] = self.lanes.position_of[nxt]
         return left
 
-    def _resolve_contacts(self, moved: np.ndarray) -> list[tuple[int, float, float, float, np.ndarray]]:
-        """Find and resolve contacts of moving actors. Returns the ego's (other row, impact
-        speed, ego speed and other actor's speed before the contact, contact position) for
-        this tick."""
+    def _resolve_contacts(self, moved: np.ndarray) -> list[_EgoHit]:
+        """Find and resolve contacts of moving actors. Returns the ego's for this tick."""
         a = self.actors
         if moved.size == 0:
             return []
         moving = np.zeros(len(a), dtype=bool)
         moving[moved] = True
         pairs = candidate_pairs(a.position, 0.5 * np.hypot(a.length, a.width), self._rows().alive, moving)
-        ego_hits: list[tuple[int, float, float, float, np.ndarray]] = []
+        ego_hits: list[_EgoHit] = []
         for _ in range(3):  # a few passes so the ego ends up free of every body it touches
             found = find_contacts(a.position, a.heading, a.length, a.width, pairs=pairs)
             if len(found) == 0:
@@ -326,7 +335,7 @@ class World:
         j: int,
         normal: np.ndarray,
         depth: float,
-        ego_hits: list[tuple[int, float, float, float, np.ndarray]],
+        ego_hits: list[_EgoHit],
     ) -> None:
         a = self.actors
         mi, mj = self._movable(i), self._movable(j)
@@ -343,12 +352,12 @@ class World:
             v_e = a.speed[e] * np.array([np.cos(a.heading[e]), np.sin(a.heading[e])])
             v_o = a.speed[other] * np.array([np.cos(a.heading[other]), np.sin(a.heading[other])])
             ego_hits.append(
-                (
+                _EgoHit(
                     other,
-                    float(np.linalg.norm(v_e - v_o)),
-                    float(a.speed[e]),
-                    float(a.speed[other]),
-                    a.position[e].copy(),
+                    impact_speed=float(np.linalg.norm(v_e - v_o)),
+                    ego_speed=float(a.speed[e]),
+                    other_speed=float(a.speed[other]),
+                    position=a.position[e].copy(),
                 )
             )
             wheel = float(np.clip(a.steering[e], -1, 1)) * self.cfg.ego.max_wheel_angle
@@ -438,9 +447,7 @@ class World:
         # ALLOWED_OUT_DISTANCE at lane lines); CARLA never flags a wrong lane inside junctions
         return bool(np.any(inside & allowed)), dist
 
-    def _ego_events(
-        self, events: StepEvents, moved_m: float, hits: list[tuple[int, float, float, float, np.ndarray]]
-    ) -> None:
+    def _ego_events(self, events: StepEvents, moved_m: float, hits: list[_EgoHit]) -> None:
         assert self.ego is not None and self.route is not None and self.tracker is not None
         a = self.actors
         e = self.ego
@@ -448,16 +455,16 @@ class World:
         self._route_hint = idx
         on_route, _ = self.ego_lane_status()
         contacts = [
-            (
-                int(a.id[row]),
-                ObjectClass(int(a.cls[row])).name.lower(),
-                Kind(int(a.kind[row])).name.lower(),
-                impact,
-                speed,
-                other_speed,
-                pos,
+            Contact(
+                int(a.id[h.row]),
+                ObjectClass(int(a.cls[h.row])).name.lower(),
+                Kind(int(a.kind[h.row])).name.lower(),
+                h.impact_speed,
+                h.ego_speed,
+                h.other_speed,
+                h.position,
             )
-            for row, impact, speed, other_speed, pos in hits
+            for h in hits
         ]
         self.tracker.tick(
             events,

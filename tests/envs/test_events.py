@@ -7,7 +7,7 @@ import numpy as np
 
 from plantrl.envs.actors import Actors
 from plantrl.envs.env import PlanTDrivingEnv
-from plantrl.envs.events import EventConfig, EventTracker, StepEvents, route_timeout_s
+from plantrl.envs.events import Contact, EventConfig, EventTracker, StepEvents, route_timeout_s
 from plantrl.envs.lanes import LaneTable
 from plantrl.envs.plan import Plan
 from plantrl.envs.scenes import Scene, add_ego, kmh, route_lanes, two_way_road
@@ -15,7 +15,7 @@ from plantrl.envs.scripted import route_plan
 
 
 def _contact(other: int = 7, ego_speed: float = 3.0):
-    return [(other, "vehicle", "car", 3.0, ego_speed, 0.0, np.zeros(2))]
+    return [Contact(other, "vehicle", "car", 3.0, ego_speed, 0.0, np.zeros(2))]
 
 
 class _Drive:
@@ -83,7 +83,7 @@ def test_a_20_m_fence_scrape_counts_once_per_5_m() -> None:
     counted_at = []
     while d.x < 20.0 - 1e-9:
         before = d.counted
-        d.tick([(100 + int((d.x + 0.25) // 4.0), "layout", "fence", 5.0, 5.0, 0.0, np.zeros(2))])
+        d.tick([Contact(100 + int((d.x + 0.25) // 4.0), "layout", "fence", 5.0, 5.0, 0.0, np.zeros(2))])
         if d.counted > before:
             counted_at.append(round(d.x, 2))
     assert counted_at == [0.25, 5.5, 10.75, 16.0]
