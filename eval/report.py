@@ -6,8 +6,9 @@ probe folder (``plantrl probe --out``). The page holds:
 
 - per suite and split the folders record (one section each; folders of several suites give
   several), the table per driver (DS, RC, IS, NDS, SR, collisions per km by class,
-  post-crash distance) and the paired DS difference of every driver against the baseline
-  of that section (the IL policy, ``bc``, when present) with its 95 % bootstrap interval;
+  collisions into standing vehicles, post-crash distance) and the paired DS difference of
+  every driver against the baseline of that section (the IL policy, ``bc``, when present)
+  with its 95 % bootstrap interval;
 - DS per family, drivers side by side;
 - the probes: question, headline definition, the headline per driver, the plot and frames,
   and a verdict per insight stated from the numbers: does the IL policy show the paper's
@@ -38,9 +39,9 @@ def _fmt(v: Any, digits: int = 2) -> str:
 
 
 TABLE_HEAD = (
-    "| driver | routes | DS | RC | IS | NDS | SR % | coll/km veh | ped | static | post-crash m "
-    "| DS - {base} [95 % CI] |",
-    "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    "| driver | routes | DS | RC | IS | NDS | SR % | coll/km veh | ped | static "
+    "| into standing vehicles | post-crash m | DS - {base} [95 % CI] |",
+    "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
 )
 
 
@@ -49,7 +50,8 @@ def _row(name: str, s: dict[str, Any], paired: str) -> str:
     return (
         f"| {name} | {s['routes']} | {s['ds']:.1f} | {s['rc']:.1f} | {s['is']:.3f} | {s['nds']:.1f} | "
         f"{s['success_rate']:.1f} | {c['vehicle']:.2f} | {c['pedestrian']:.2f} | {c['static']:.2f} | "
-        f"{s['post_crash_m']:.2f} | {paired} |"
+        # .get: evaluations written before the count existed say "none"
+        f"{_fmt(s.get('into_standing_vehicles'))} | {s['post_crash_m']:.2f} | {paired} |"
     )
 
 
