@@ -41,6 +41,9 @@ class FinetuneConfig:
     clip_range: float = 0.2  # SB3's default
     lr: float = 1e-5  # the actor's, decaying to 0; 3e-5 made first updates with approx_kl 0.5
     critic_lr_scale: float = 10.0  # the fresh critic learns 10x faster than the pretrained actor
+    # epochs of the value loss alone after each update (RegularisedPPO); 4 tripled the critic's
+    # explained variance in the quick preset and left DS as it was (docs/ppo.md, "The main job")
+    value_epochs: int = 0
     max_grad_norm: float = 0.5  # SB3's default
     vf_coef: float = 0.5  # SB3's default
     ent_coef: float = 0.0  # SB3's default: no push toward a wider Gaussian than log_std_init
@@ -116,6 +119,8 @@ class FinetuneConfig:
             raise ValueError(f"FinetuneConfig.soup must be one of {SOUPS}, got {self.soup!r}")
         if self.vec_env not in VEC_ENVS:
             raise ValueError(f"FinetuneConfig.vec_env must be one of {VEC_ENVS}, got {self.vec_env!r}")
+        if self.value_epochs < 0:
+            raise ValueError(f"FinetuneConfig.value_epochs must be >= 0, got {self.value_epochs}")
         for name in ("total_decisions", "n_envs", "n_steps", "batch_size", "n_epochs"):
             if getattr(self, name) < 1:
                 raise ValueError(f"FinetuneConfig.{name} must be >= 1, got {getattr(self, name)}")

@@ -25,7 +25,10 @@ value loss as SB3 computes them, plus (1) a critic warm-up, the actor frozen for
 linearly to 0 over ``bc_decay_iters`` iterations (the whole run by default), (3) separate
 learning rates for actor and critic (the critic's ``critic_lr_scale`` times higher; SB3
 would set one for all); (4) a baseline of its own for the post-crash rows
-(``crash_baseline``, on by default).
+(``crash_baseline``, on by default); (5) ``value_epochs`` more epochs of the value loss
+alone after each update, as Phasic Policy Gradient (Cobbe et al., 2021) trains a separate
+critic longer than the policy: the critic here is its own copy of the encoder, so this
+moves nothing the actor reads.
 """
 
 from __future__ import annotations
@@ -108,9 +111,11 @@ class RegularisedPPO(PPO):
         crash_baseline: bool = False,
         crash_brake_only: bool = False,
         train_planner: bool = True,
+        value_epochs: int = 0,
         **kwargs: Any,
     ) -> None:
         self.critic_warmup_iters = critic_warmup_iters
+        self.value_epochs = value_epochs
         self.bc_coef = bc_coef
         self.bc_decay_iters = max(1, bc_decay_iters)
         self.critic_lr_scale = critic_lr_scale
@@ -191,6 +196,8 @@ class RegularisedPPO(PPO):
                 ):
                     logs[key].append(value.item())
             self._n_updates += 1
+        if self.value_epochs:
+            logs["value_only"] = self._fit_values(self.value_epochs)
         self.iterations_trained += 1
         explained = explained_variance(
             self.rollout_buffer.values.flatten(), self.rollout_buffer.returns.flatten()
@@ -201,6 +208,8 @@ class RegularisedPPO(PPO):
             return
         record("train/policy_gradient_loss", float(np.mean(logs["pg"])))
         record("train/value_loss", float(np.mean(logs["value"])))
+        if "value_only" in logs:
+            record("train/value_only_loss", float(np.mean(logs["value_only"])))
         record("train/entropy_loss", float(np.mean(logs["entropy"])))
         record("train/approx_kl", float(np.mean(logs["kl"])))
         record("train/clip_fraction", float(np.mean(logs["clip"])))
@@ -216,6 +225,21 @@ class RegularisedPPO(PPO):
         if speed_map is not None:
             record("train/crash_speed_gain", float(speed_map[0].detach().exp()))
             record("train/crash_speed_offset", float(speed_map[1].detach()))
+
+    def _fit_values(self, epochs: int) -> list[float]:
+        """``epochs`` passes of the value loss alone over the rollout. Only the critic's
+        parameters get a gradient, and Adam skips a parameter whose gradient is None."""
+        losses = []
+        for _ in range(epochs):
+            for batch in self.rollout_buffer.get(self.batch_size):
+                values = self.policy.predict_values(batch.observations)  # type: ignore[arg-type]
+                loss = F.mse_loss(batch.returns, values.flatten())
+                self.policy.optimizer.zero_grad(set_to_none=True)
+                (self.vf_coef * loss).backward()
+                torch.nn.utils.clip_grad_norm_(self.policy.critic_parameters(), self.max_grad_norm)
+                self.policy.optimizer.step()
+                losses.append(loss.item())
+        return losses
 
 
 # ---------------------------------------------------------------------------- callbacks
@@ -394,6 +418,7 @@ def finetune_run(
                     bc_coef=cfg.bc_coef,
                     bc_decay_iters=cfg.resolved_bc_decay_iters,
                     critic_lr_scale=cfg.critic_lr_scale,
+                    value_epochs=cfg.value_epochs,
                     crash_lr_scale=cfg.crash_lr / cfg.lr,
                     hold_crash_lr=cfg.hold_crash_lr,
                     crash_baseline=cfg.crash_baseline,

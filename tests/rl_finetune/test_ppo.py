@@ -110,6 +110,30 @@ def test_without_train_planner_only_the_crash_map_and_the_critic_move(
 
 
 @pytest.mark.slow
+def test_value_epochs_train_the_critic_further_and_leave_the_actor_as_it_was(
+    tiny_plant_run: Path, tmp_path: Path
+) -> None:
+    policies, drift = {}, {}
+    for epochs in (0, 3):
+        # the actor trains from the first iteration, where value-only epochs follow its update; at
+        # the second (the last) every rate has decayed to 0, so only the first moves anything
+        tiny = {**TINY, "critic_warmup_iters": 0, "hold_crash_lr": False}
+        cfg = FinetuneConfig(total_decisions=64, value_epochs=epochs, **tiny)
+        drift[epochs] = finetune(tiny_plant_run, tmp_path / f"v{epochs}", cfg, progress_bar=False)[
+            "param_drift"
+        ]
+        policies[epochs] = RegularisedPPO.load(tmp_path / f"v{epochs}" / "ppo.zip", device="cpu").policy
+    plain, longer = policies[0], policies[3]
+    assert max(v.get("relative_l2", 0) for v in drift[3].values()) > 0  # the actor did train
+    actor_pairs = zip(plain.actor_parameters(), longer.actor_parameters(), strict=True)
+    assert all(torch.equal(p, q) for p, q in actor_pairs)
+    critic_pairs = zip(plain.critic_parameters(), longer.critic_parameters(), strict=True)
+    assert any(not torch.equal(p, q) for p, q in critic_pairs)
+    with pytest.raises(ValueError, match="value_epochs must be >= 0"):
+        FinetuneConfig(value_epochs=-1)
+
+
+@pytest.mark.slow
 def test_finetune_writes_a_run_logs_its_terms_and_resumes(tiny_plant_run: Path, tmp_path: Path) -> None:
     out = tmp_path / "ppo"
     first = finetune(tiny_plant_run, out, FinetuneConfig(total_decisions=32, **TINY), progress_bar=False)
