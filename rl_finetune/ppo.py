@@ -95,7 +95,8 @@ def group_learning_rate(
 
 
 class RegularisedPPO(PPO):
-    """PPO with critic warm-up, a decaying BC regulariser and per-group learning rates."""
+    """PPO with critic warm-up, a decaying BC regulariser, per-group learning rates and
+    optional value-only epochs."""
 
     policy: PlanTPolicy
 
