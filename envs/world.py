@@ -15,7 +15,6 @@ One ``World.tick`` is one 20 Hz simulation step:
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import NamedTuple
 
 import numpy as np
 from highway_env.road.road import LaneIndex, RoadNetwork
@@ -40,16 +39,6 @@ _VEHICLE, _EMERGENCY = int(ObjectClass.VEHICLE), int(ObjectClass.EMERGENCY)
 FOLLOW_ROAD_MARGIN = 2.5  # highway-env switches lanes VEHICLE_LENGTH / 2 before the end
 LEAVE_MARGIN = 5.0  # traffic past the end of a dead-end lane by this much leaves the world
 OUT_OF_LANE_MARGIN = 0.5  # CARLA's ALLOWED_OUT_DISTANCE
-
-
-class _EgoHit(NamedTuple):
-    """A contact of the ego found while resolving one tick (``Contact`` by actor row)."""
-
-    row: int
-    impact_speed: float
-    ego_speed: float
-    other_speed: float
-    position: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -304,7 +293,7 @@ class World:
             a.target_lane[row] = self.lanes.position_of[nxt]
         return left
 
-    def _resolve_contacts(self, moved: np.ndarray) -> list[_EgoHit]:
+    def _resolve_contacts(self, moved: np.ndarray) -> list[Contact]:
         """Find and resolve contacts of moving actors. Returns the ego's for this tick."""
         a = self.actors
         if moved.size == 0:
@@ -312,7 +301,7 @@ class World:
         moving = np.zeros(len(a), dtype=bool)
         moving[moved] = True
         pairs = candidate_pairs(a.position, 0.5 * np.hypot(a.length, a.width), self._rows().alive, moving)
-        ego_hits: list[_EgoHit] = []
+        ego_hits: list[Contact] = []
         for _ in range(3):  # a few passes so the ego ends up free of every body it touches
             found = find_contacts(a.position, a.heading, a.length, a.width, pairs=pairs)
             if len(found) == 0:
@@ -335,7 +324,7 @@ class World:
         j: int,
         normal: np.ndarray,
         depth: float,
-        ego_hits: list[_EgoHit],
+        ego_hits: list[Contact],
     ) -> None:
         a = self.actors
         mi, mj = self._movable(i), self._movable(j)
@@ -352,8 +341,10 @@ class World:
             v_e = a.speed[e] * np.array([np.cos(a.heading[e]), np.sin(a.heading[e])])
             v_o = a.speed[other] * np.array([np.cos(a.heading[other]), np.sin(a.heading[other])])
             ego_hits.append(
-                _EgoHit(
-                    other,
+                Contact(
+                    int(a.id[other]),
+                    ObjectClass(int(a.cls[other])).name.lower(),
+                    Kind(int(a.kind[other])).name.lower(),
                     impact_speed=float(np.linalg.norm(v_e - v_o)),
                     ego_speed=float(a.speed[e]),
                     other_speed=float(a.speed[other]),
@@ -447,25 +438,13 @@ class World:
         # ALLOWED_OUT_DISTANCE at lane lines); CARLA never flags a wrong lane inside junctions
         return bool(np.any(inside & allowed)), dist
 
-    def _ego_events(self, events: StepEvents, moved_m: float, hits: list[_EgoHit]) -> None:
+    def _ego_events(self, events: StepEvents, moved_m: float, contacts: list[Contact]) -> None:
         assert self.ego is not None and self.route is not None and self.tracker is not None
         a = self.actors
         e = self.ego
         idx, route_s, dist = self.ego_route()
         self._route_hint = idx
         on_route, _ = self.ego_lane_status()
-        contacts = [
-            Contact(
-                int(a.id[h.row]),
-                ObjectClass(int(a.cls[h.row])).name.lower(),
-                Kind(int(a.kind[h.row])).name.lower(),
-                h.impact_speed,
-                h.ego_speed,
-                h.other_speed,
-                h.position,
-            )
-            for h in hits
-        ]
         self.tracker.tick(
             events,
             self.t,
