@@ -47,11 +47,12 @@ TABLE_HEAD = (
 
 def _row(name: str, s: dict[str, Any], paired: str) -> str:
     c = s["collisions_per_km"]
+    # .get: evaluations written before the count existed show "-", as their results.md does
+    standing = s.get("into_standing_vehicles")
     return (
         f"| {name} | {s['routes']} | {s['ds']:.1f} | {s['rc']:.1f} | {s['is']:.3f} | {s['nds']:.1f} | "
         f"{s['success_rate']:.1f} | {c['vehicle']:.2f} | {c['pedestrian']:.2f} | {c['static']:.2f} | "
-        # .get: evaluations written before the count existed say "none"
-        f"{_fmt(s.get('into_standing_vehicles'))} | {s['post_crash_m']:.2f} | {paired} |"
+        f"{'-' if standing is None else standing} | {s['post_crash_m']:.2f} | {paired} |"
     )
 
 

@@ -64,7 +64,7 @@ def test_the_table_counts_collisions_into_standing_vehicles_where_recorded(tmp_p
         for r in table.splitlines()
         if r.startswith("| bc") or r.startswith("| ppo")
     }
-    assert rows == {"bc": "none", "ppo": "7"}
+    assert rows == {"bc": "-", "ppo": "7"}
 
 
 def test_two_folders_of_one_name_and_suite_are_refused(tmp_path: Path) -> None:
