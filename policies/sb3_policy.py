@@ -33,9 +33,12 @@
   to that point). A target speed cannot be negative: a sample below 0 becomes a stop, so
   the speed is a Gaussian clipped at 0, whose log-probability at 0 is the mass of all
   samples at or below it. The adjustment is exact, so the stored action alone gives back
-  the sample and its log-probability.
+  the sample and its log-probability;
+  ``speed``: the same Gaussian over the target speed alone; the lateral offset stays the
+  head's own, so the policy gradient reaches the path only through what the two heads
+  share.
 
-Deterministic actions are the head's plan in both cases: before any update the policy
+Deterministic actions are the head's plan in every case: before any update the policy
 drives exactly as the BC model does.
 """
 
@@ -56,7 +59,9 @@ from plantrl.envs.controllers import N_PATH, N_WAYPOINTS, WAYPOINT_DT
 from plantrl.policies import checkpoint
 from plantrl.policies.plant import INPUT_KEYS, ModelConfig, PlanT, collided_rows, plan_vector, trim_padding
 
-SAMPLERS = ("plan", "speed_lateral")
+SAMPLERS = ("plan", "speed_lateral", "speed")
+# how many numbers each sampler explores, one log-std each
+EXPLORED = {"plan": 2, "speed_lateral": 2, "speed": 1}
 CRITIC_TOKENS = ("value", "plan")
 PRIVILEGED_KEYS = ("ego_speed", "time_since_collision", "remaining_route")
 LATERAL_POINT = 5  # path point (m ahead) whose lateral offset the low-dimensional sampler moves
@@ -118,27 +123,32 @@ def adjust_plan(plan: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
 
 
 class SpeedLateralGaussian:
-    """Gaussian over (target speed, lateral offset); samples are adjusted plans."""
+    """Gaussian over (target speed, lateral offset), or over the target speed alone with
+    ``lateral=False`` (the lateral offset stays the mean plan's); samples are adjusted plans."""
 
-    def __init__(self, mean_plan: torch.Tensor, std: torch.Tensor) -> None:
-        """``std``: (2,) or (B, 2), m/s and m."""
+    def __init__(self, mean_plan: torch.Tensor, std: torch.Tensor, lateral: bool = True) -> None:
+        """``std``: (k,) or (B, k), m/s and m, k = 2 with ``lateral``, else 1."""
         self.mean_plan = mean_plan
+        self.lateral = lateral
         mean = speed_lateral(mean_plan)
-        self.normal = torch.distributions.Normal(mean, std.expand_as(mean))
+        self.mean_lateral = mean[:, 1:]
+        explored = mean if lateral else mean[:, :1]
+        self.normal = torch.distributions.Normal(explored, std.expand_as(explored))
 
     def sample(self) -> torch.Tensor:
-        return adjust_plan(self.mean_plan, self.normal.rsample())
+        draw = self.normal.rsample()
+        return adjust_plan(self.mean_plan, draw if self.lateral else torch.cat([draw, self.mean_lateral], 1))
 
     def mode(self) -> torch.Tensor:
         return self.mean_plan
 
     def log_prob(self, actions: torch.Tensor) -> torch.Tensor:
         value = speed_lateral(actions)
-        per_dim = self.normal.log_prob(value)
+        per_dim = self.normal.log_prob(value[:, : self.normal.mean.shape[1]])
         # the speed is clipped at 0: a stop carries the mass of every sample at or below 0
         below_zero = torch.special.log_ndtr(-self.normal.mean[:, 0] / self.normal.scale[:, 0])
         speed = torch.where(value[:, 0] <= STOPPED, below_zero, per_dim[:, 0])
-        return speed + per_dim[:, 1]
+        return speed + per_dim[:, 1:].sum(-1)
 
     def entropy(self) -> torch.Tensor:
         # the unclipped Gaussian's: the clipped one's is lower, by an amount PPO does not need
@@ -236,7 +246,7 @@ class PlanTPolicy(ActorCriticPolicy):
         )
         self.reference = copy.deepcopy(self.actor).requires_grad_(False).eval()
         self.value_head = ValueHead(cfg.hidden, self._privileged, collided=cfg.crash_response)
-        self.log_std = nn.Parameter(torch.full((2,), float(self.log_std_init)))
+        self.log_std = nn.Parameter(torch.full((EXPLORED[self.sampler],), float(self.log_std_init)))
         # one group each, so the training loop can give the critic and the crash response
         # their own learning rates (SB3's update_learning_rate would set one for all groups)
         crash = [self.actor.crash_speed_map] if self.actor.crash_speed_map is not None else []
@@ -316,26 +326,43 @@ class PlanTPolicy(ActorCriticPolicy):
         """Mean squared distance of the plans ``mean`` from the frozen BC plans. With a crash
         response, post-crash states (``collided``) are left out: the expert data holds none,
         and changing them is what the crash response is for."""
-        sq = (mean - self.reference_plan(obs)).pow(2).mean(dim=1)
+        return self._mean_before_crashes((mean - self.reference_plan(obs)).pow(2).mean(dim=1), obs)
+
+    def bc_lateral_distance(self, obs: dict[str, torch.Tensor], mean: torch.Tensor) -> torch.Tensor:
+        """Mean squared distance (m^2) of the lateral offset that ``speed_lateral`` reads off
+        the plans ``mean`` from the frozen BC plans' one; post-crash states left out as in
+        ``bc_distance``."""
+        return self._mean_before_crashes(self._lateral_change(obs, mean).pow(2), obs)
+
+    def lateral_shift(self, obs: dict[str, torch.Tensor], mean: torch.Tensor) -> torch.Tensor:
+        """The square of the mean change (m) of the sampler's lateral offset from the frozen BC
+        plans over the batch, post-crash states left out: the part of a lateral change that
+        all scenes of the batch share, where a change per scene averages out."""
+        return self._mean_before_crashes(self._lateral_change(obs, mean), obs).pow(2)
+
+    def _lateral_change(self, obs: dict[str, torch.Tensor], mean: torch.Tensor) -> torch.Tensor:
+        return speed_lateral(mean)[:, 1] - speed_lateral(self.reference_plan(obs))[:, 1]
+
+    def _mean_before_crashes(self, per_row: torch.Tensor, obs: dict[str, torch.Tensor]) -> torch.Tensor:
         if self.actor.crash_speed_map is None:
-            return sq.mean()
-        keep = (~collided_rows(obs["collided"])).to(sq.dtype)
-        return (sq * keep).sum() / keep.sum().clamp_min(1.0)
+            return per_row.mean()
+        keep = (~collided_rows(obs["collided"])).to(per_row.dtype)
+        return (per_row * keep).sum() / keep.sum().clamp_min(1.0)
 
     def distribution(
         self, mean: torch.Tensor, obs: dict[str, torch.Tensor]
     ) -> PlanGaussian | SpeedLateralGaussian:
         if self.sampler == "plan":
             return PlanGaussian(mean, self.log_std)
-        std = self.log_std.exp().expand(mean.shape[0], 2)
+        std = self.log_std.exp().expand(mean.shape[0], EXPLORED[self.sampler])
         if self.actor.crash_speed_map is not None and self.crash_speed_std > 0:
             # after a crash, wide exploration of the target speed: the longitudinal
             # controller gives full throttle 0.5 m/s below its target, so samples 0.37 m/s
             # either side of a plan that wants to speed up again all drive alike
             crashed = collided_rows(obs["collided"])
             speed_std = torch.where(crashed, torch.full_like(std[:, 0], self.crash_speed_std), std[:, 0])
-            std = torch.stack([speed_std, std[:, 1]], dim=1)
-        return SpeedLateralGaussian(mean, std)
+            std = torch.cat([speed_std[:, None], std[:, 1:]], dim=1)
+        return SpeedLateralGaussian(mean, std, lateral=self.sampler == "speed_lateral")
 
     def predict_values(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:  # type: ignore[override]
         if self.value_query is not None:
@@ -386,7 +413,10 @@ def parameter_drift(policy: PlanTPolicy) -> dict[str, dict[str, float]]:
     """Per top-level actor module: relative L2 distance of its weights from the BC weights;
     the log-std; the crash response's gain and offset."""
     out = weight_drift(policy.actor, policy.reference)
-    out["log_std"] = {"value": float(np.mean(policy.log_std.detach().numpy())), "parameters": 2}
+    out["log_std"] = {
+        "value": float(np.mean(policy.log_std.detach().numpy())),
+        "parameters": policy.log_std.numel(),
+    }
     return out
 
 

@@ -49,7 +49,8 @@ class FinetuneConfig:
     ent_coef: float = 0.0  # SB3's default: no push toward a wider Gaussian than log_std_init
     target_kl: float | None = 0.02  # SB3's early stop of an update (None: off); keeps steps small
     # a Gaussian over the target speed and a lateral shift; over the whole plan (56 numbers)
-    # one Adam step already passed target_kl, and the actor did not move
+    # one Adam step already passed target_kl, and the actor did not move; "speed": the target
+    # speed alone, the path's lateral offset left to the head
     sampler: str = "speed_lateral"
     # the critic reads the encoder through one learned token ("value"); "plan" runs a quarter slower
     critic_token: str = "value"
@@ -63,6 +64,12 @@ class FinetuneConfig:
     bc_coef: float = 1.0  # weight of mean((plan - plan_BC)^2), the guard against forgetting
     # None: it decays over the whole run; gone after a third, a longer run fell apart late
     bc_decay_iters: int | None = None
+    # weight of mean((lateral - lateral_BC)^2), m^2, the sampler's lateral offset, held over
+    # the whole run; 0: off
+    bc_lateral_coef: float = 0.0
+    # weight of (the minibatch's mean lateral - lateral_BC)^2, m^2: the lateral change that all
+    # scenes share, where one per scene averages out; 0: off
+    lateral_shift_coef: float = 0.0
     # the two-number affine map of the target speed after a crash; without it post-crash
     # driving stayed at 95 to 137 % of IL's
     crash_response: bool = True
@@ -177,6 +184,9 @@ class FinetuneConfig:
             raise ValueError(
                 "FinetuneConfig: with train_planner=false only the crash map learns; it needs crash_response"
             )
+        for name in ("bc_lateral_coef", "lateral_shift_coef"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"FinetuneConfig.{name} must be >= 0, got {getattr(self, name)}")
         if self.bc_decay_iters is not None and self.bc_decay_iters < 1:
             raise ValueError(f"FinetuneConfig.bc_decay_iters must be >= 1 or None, got {self.bc_decay_iters}")
 
@@ -204,7 +214,7 @@ class FinetuneConfig:
     def resolved_log_std_init(self) -> float:
         if self.log_std_init is not None:
             return self.log_std_init
-        return {"plan": -2.0, "speed_lateral": -1.0}[self.sampler]
+        return {"plan": -2.0, "speed_lateral": -1.0, "speed": -1.0}[self.sampler]
 
     def policy_kwargs(self, init: Path) -> dict[str, Any]:
         """PPO's ``policy_kwargs``: ``PlanTPolicy`` built from the checkpoint ``init`` with

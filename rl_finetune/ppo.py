@@ -14,7 +14,8 @@ is ``finetune.py``):
 - ``eval_history.jsonl``: the periodic closed-loop evaluations on the validation split;
 - ``tb/``: TensorBoard (SB3's own names: ``rollout/``, ``train/``, ``time/``; ours:
   ``reward/<term>``, ``eval/ds``, ``eval/collisions_per_km``, ``eval/post_crash_m``,
-  ``train/bc_reg``, ``train/bc_coef``, ``train/actor_frozen``,
+  ``train/bc_reg``, ``train/bc_coef``, ``train/bc_lateral_reg``, ``train/lateral_shift``,
+  ``train/actor_frozen``,
   ``train/crash_speed_gain``, ``train/crash_speed_offset``);
 - ``param_drift.json``: how far each actor module moved from the BC weights.
 
@@ -22,7 +23,10 @@ is ``finetune.py``):
 value loss as SB3 computes them, plus (1) a critic warm-up, the actor frozen for the first
 ``critic_warmup_iters`` iterations while the fresh value head learns, (2) a regulariser
 ``bc_coef x mean((plan - plan_BC)^2)`` toward the frozen BC plan whose coefficient decays
-linearly to 0 over ``bc_decay_iters`` iterations (the whole run by default), (3) separate
+linearly to 0 over ``bc_decay_iters`` iterations (the whole run by default), and, held over
+the run and off by default, ``bc_lateral_coef x mean((lateral - lateral_BC)^2)`` on the
+sampler's lateral offset and ``lateral_shift_coef x mean(lateral - lateral_BC)^2`` on the
+minibatch's shared lateral change, (3) separate
 learning rates for actor and critic (the critic's ``critic_lr_scale`` times higher; SB3
 would set one for all); (4) a baseline of its own for the post-crash rows
 (``crash_baseline``, on by default); (5) ``value_epochs`` more epochs of the value loss
@@ -106,6 +110,8 @@ class RegularisedPPO(PPO):
         critic_warmup_iters: int = 0,
         bc_coef: float = 0.0,
         bc_decay_iters: int = 1,
+        bc_lateral_coef: float = 0.0,
+        lateral_shift_coef: float = 0.0,
         critic_lr_scale: float = 10.0,
         crash_lr_scale: float = 1.0,
         hold_crash_lr: bool = False,
@@ -119,6 +125,8 @@ class RegularisedPPO(PPO):
         self.value_epochs = value_epochs
         self.bc_coef = bc_coef
         self.bc_decay_iters = max(1, bc_decay_iters)
+        self.bc_lateral_coef = bc_lateral_coef
+        self.lateral_shift_coef = lateral_shift_coef
         self.critic_lr_scale = critic_lr_scale
         self.crash_lr_scale = crash_lr_scale
         self.hold_crash_lr = hold_crash_lr
@@ -145,9 +153,8 @@ class RegularisedPPO(PPO):
         clip = self.clip_range(self._current_progress_remaining)  # type: ignore[operator]
         frozen = self.iterations_trained < self.critic_warmup_iters
         bc_coef = self.current_bc_coef()
-        logs: dict[str, list[float]] = {
-            k: [] for k in ("pg", "value", "entropy", "kl", "clip", "bc_reg", "loss")
-        }
+        terms = ("pg", "value", "entropy", "kl", "clip", "bc_reg", "bc_lateral_reg", "lateral_shift", "loss")
+        logs: dict[str, list[float]] = {k: [] for k in terms}
         stop = False  # SB3's target_kl rule: no more actor steps once the policy moved too far
         for _ in range(self.n_epochs):
             if stop:
@@ -170,7 +177,7 @@ class RegularisedPPO(PPO):
                 value_loss = F.mse_loss(batch.returns, values.flatten())
                 entropy_loss = -entropy.mean()
                 loss = self.vf_coef * value_loss
-                bc_reg = torch.zeros(())
+                bc_reg = bc_lateral_reg = lateral_shift = torch.zeros(())
                 with torch.no_grad():
                     kl = float(((ratio - 1) - log_ratio).mean())
                 if self.target_kl is not None and kl > 1.5 * self.target_kl and not frozen:
@@ -179,7 +186,18 @@ class RegularisedPPO(PPO):
                 if not frozen:
                     if bc_coef > 0:
                         bc_reg = self.policy.bc_distance(obs, mean)  # type: ignore[arg-type]
-                    loss = loss + pg_loss + self.ent_coef * entropy_loss + bc_coef * bc_reg
+                    if self.bc_lateral_coef > 0:
+                        bc_lateral_reg = self.policy.bc_lateral_distance(obs, mean)  # type: ignore[arg-type]
+                    if self.lateral_shift_coef > 0:
+                        lateral_shift = self.policy.lateral_shift(obs, mean)  # type: ignore[arg-type]
+                    loss = (
+                        loss
+                        + pg_loss
+                        + self.ent_coef * entropy_loss
+                        + bc_coef * bc_reg
+                        + self.bc_lateral_coef * bc_lateral_reg
+                        + self.lateral_shift_coef * lateral_shift
+                    )
                 self.policy.optimizer.zero_grad()
                 loss.backward()
                 torch.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
@@ -193,6 +211,8 @@ class RegularisedPPO(PPO):
                     ("value", value_loss),
                     ("entropy", entropy_loss),
                     ("bc_reg", bc_reg),
+                    ("bc_lateral_reg", bc_lateral_reg),
+                    ("lateral_shift", lateral_shift),
                     ("loss", loss),
                 ):
                     logs[key].append(value.item())
@@ -221,6 +241,8 @@ class RegularisedPPO(PPO):
         record("train/clip_range", clip)
         record("train/bc_reg", float(np.mean(logs["bc_reg"])))
         record("train/bc_coef", bc_coef)
+        record("train/bc_lateral_reg", float(np.mean(logs["bc_lateral_reg"])))
+        record("train/lateral_shift", float(np.mean(logs["lateral_shift"])))
         record("train/actor_frozen", float(frozen))
         speed_map = self.policy.actor.crash_speed_map
         if speed_map is not None:
@@ -418,6 +440,8 @@ def finetune_run(
                     critic_warmup_iters=cfg.critic_warmup_iters,
                     bc_coef=cfg.bc_coef,
                     bc_decay_iters=cfg.resolved_bc_decay_iters,
+                    bc_lateral_coef=cfg.bc_lateral_coef,
+                    lateral_shift_coef=cfg.lateral_shift_coef,
                     critic_lr_scale=cfg.critic_lr_scale,
                     value_epochs=cfg.value_epochs,
                     crash_lr_scale=cfg.crash_lr / cfg.lr,

@@ -62,7 +62,7 @@ def _bc_plan(model: PlanT, obs: dict) -> np.ndarray:
         return plan_vector(model(batch))[0].numpy()
 
 
-@pytest.mark.parametrize("sampler", ["speed_lateral", "plan"])
+@pytest.mark.parametrize("sampler", ["speed_lateral", "plan", "speed"])
 def test_deterministic_actions_are_the_bc_plans(bc_checkpoint: Path, sampler: str) -> None:
     bc, _ = checkpoint.load(bc_checkpoint)
     bc.eval()
@@ -94,6 +94,23 @@ def test_the_low_dimensional_adjustment_is_exact_and_its_log_prob_consistent(bc_
     )
     assert torch.allclose(log_prob, expected, atol=1e-5)
     assert not torch.allclose(actions, dist.mode())  # it did sample
+
+
+def test_the_speed_sampler_explores_the_target_speed_and_keeps_the_heads_lateral_offset(
+    bc_checkpoint: Path,
+) -> None:
+    ppo = _ppo(bc_checkpoint, "speed")
+    assert ppo.policy.log_std.shape == (1,)
+    obs = ppo.policy.obs_to_tensor(_recorded_observations(2)[1])[0]
+    torch.manual_seed(3)
+    actions, _, log_prob = ppo.policy(obs)
+    mode = ppo.policy.distribution(ppo.policy.mean_plan(obs), obs).mode()
+    u, m = speed_lateral(actions), speed_lateral(mode)
+    assert not torch.allclose(u[:, 0], m[:, 0])  # the speed was sampled
+    assert torch.allclose(actions[:, :40], mode[:, :40])  # the path is the head's, untouched
+    assert (u[:, 0] > 0).all()
+    expected = torch.distributions.Normal(m[:, 0], ppo.policy.log_std.exp()[0]).log_prob(u[:, 0])
+    assert torch.allclose(log_prob, expected, atol=1e-5)
 
 
 def test_the_sampled_speed_is_the_controllers_target_and_a_negative_one_a_stop() -> None:
@@ -191,6 +208,30 @@ def test_the_crash_response_starts_at_bc_and_has_its_own_optimizer_group(bc_chec
     std = policy.distribution(policy.mean_plan(both), both).normal.scale
     assert torch.allclose(std[1], torch.tensor([3.0, float(np.exp(-2.0))]))
     assert torch.allclose(std[0], torch.full((2,), float(np.exp(-2.0))))
+
+
+def test_the_lateral_regularisers_read_the_samplers_lateral_offset_before_crashes_only(
+    bc_checkpoint: Path,
+) -> None:
+    policy = _ppo(bc_checkpoint, crash_response=True).policy
+    batch = policy.obs_to_tensor(_recorded_observations(2)[1])[0]
+    mean = policy.mean_plan(batch)
+    assert float(policy.bc_lateral_distance(batch, mean)) < 1e-10
+    shifted = adjust_plan(mean, speed_lateral(mean) + torch.tensor([[0.0, 0.3]]))
+    assert float(policy.bc_lateral_distance(batch, shifted)) == pytest.approx(0.09, rel=1e-4)
+    faster = adjust_plan(mean, speed_lateral(mean) + torch.tensor([[1.0, 0.0]]))
+    assert float(policy.bc_lateral_distance(batch, faster)) < 1e-10  # the speed is not its business
+    assert float(policy.bc_distance(batch, faster)) > 0
+    crashed = {**batch, "collided": torch.ones(1, 1)}
+    assert float(policy.bc_lateral_distance(crashed, shifted)) == 0.0
+    # the shared shift: changes of opposite sign in two scenes cancel, a common one does not
+    pair = {k: torch.cat([batch[k], batch[k]]) for k in batch}
+    means = torch.cat([mean, mean])
+    apart = adjust_plan(means, speed_lateral(means) + torch.tensor([[0.0, 0.3], [0.0, -0.3]]))
+    together = adjust_plan(means, speed_lateral(means) + torch.tensor([[0.0, 0.3], [0.0, 0.3]]))
+    assert float(policy.lateral_shift(pair, apart)) < 1e-10
+    assert float(policy.lateral_shift(pair, together)) == pytest.approx(0.09, rel=1e-4)
+    assert float(policy.bc_lateral_distance(pair, apart)) == pytest.approx(0.09, rel=1e-4)
 
 
 def test_isolated_post_crash_rows_train_the_crash_response_only(bc_checkpoint: Path) -> None:

@@ -92,6 +92,10 @@ def test_the_bc_regulariser_decays_over_the_whole_run_unless_told() -> None:
     assert decay(180 * per_iteration, bc_decay_iters=60) == 60
     with pytest.raises(ValueError, match="bc_decay_iters must be >= 1"):
         FinetuneConfig(bc_decay_iters=0)
+    with pytest.raises(ValueError, match="bc_lateral_coef must be >= 0"):
+        FinetuneConfig(bc_lateral_coef=-1.0)
+    with pytest.raises(ValueError, match="lateral_shift_coef must be >= 0"):
+        FinetuneConfig(lateral_shift_coef=-1.0)
 
 
 @pytest.mark.slow
