@@ -99,6 +99,15 @@ class Route:
             s += t * float(self.s[idx + 1] - self.s[idx])
         return idx, s, float(np.sqrt(d2[k]))
 
+    def lateral_offset(self, position: np.ndarray, s: float) -> float:
+        """Signed distance (m) of ``position`` from the centreline near arc length ``s``,
+        positive to the left of the direction of travel."""
+        hint = int(np.clip(np.searchsorted(self.s, s), 0, self.points.shape[0] - 1))
+        idx, _, distance = self.project(np.asarray(position, dtype=float), hint)
+        a, b = (idx, idx + 1) if idx + 1 < self.points.shape[0] else (idx - 1, idx)
+        seg, rel = self.points[b] - self.points[a], np.asarray(position, dtype=float) - self.points[idx]
+        return float(np.copysign(distance, seg[0] * rel[1] - seg[1] * rel[0]))
+
     def arc_length_of(self, point: np.ndarray) -> float:
         """Arc length of a point's projection, searched over the whole route (no hint): for
         actors and triggers, which may lie anywhere along it."""

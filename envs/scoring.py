@@ -78,6 +78,9 @@ class RouteResult:
     sim_time_s: float
     # None: a route read from a routes.jsonl written without it
     into_standing_vehicles: int | None = None
+    # the median of the ego's signed offset from its route's centreline over the episode's
+    # decisions (m, left positive): the line it keeps; None where it was not recorded
+    line_offset_m: float | None = None
     extra: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
@@ -105,11 +108,14 @@ def route_result(
     seed: int,
     steps: list[dict[str, Any]],
     unstopped_crash_m: list[float] | None = None,
+    lateral_offsets: list[float] | None = None,
 ) -> RouteResult:
     """Score one episode from its per-decision ``info["events"]`` dicts.
 
     ``unstopped_crash_m``: for collisions after which the ego never stopped, the distance it
     drove from the impact to the end (``EventTracker.unstopped_crashes``).
+    ``lateral_offsets``: the ego's signed offset from its route after each decision
+    (``Route.lateral_offset``), whose median is ``line_offset_m``.
     """
     if not steps:
         raise ValueError(f"{scenario}/{seed}: an episode needs at least one step to be scored")
@@ -174,6 +180,7 @@ def route_result(
         stop_signs=rules["stop_signs"],
         failed_to_yield=rules["failed_to_yield"],
         scenario_timeouts=rules["scenario_timeouts"],
+        line_offset_m=float(np.median(lateral_offsets)) if lateral_offsets else None,
     )
 
 

@@ -47,12 +47,18 @@ def episode(driver_spec: str, scenario: str, seed: int) -> Iterator[tuple[PlanTD
 
 def run_route(driver_spec: str, scenario: str, seed: int) -> dict[str, Any]:
     """One episode of one driver, scored."""
-    decisions = list(episode(driver_spec, scenario, seed))
-    steps = [info["events"] for _, _, info in decisions]
-    env = decisions[-1][0]
-    assert env.world is not None and env.world.tracker is not None
+    steps, offsets = [], []
+    for env, _, info in episode(driver_spec, scenario, seed):
+        world = env.world
+        assert world is not None and world.route is not None
+        steps.append(info["events"])
+        offsets.append(
+            world.route.lateral_offset(world.actors.position[world.ego], info["events"]["progress_m"])
+        )
+    assert world is not None and world.tracker is not None
     family = load(scenario).family
-    return route_result(scenario, family, seed, steps, env.world.tracker.unstopped_crashes()).to_dict()
+    unstopped = world.tracker.unstopped_crashes()
+    return route_result(scenario, family, seed, steps, unstopped, lateral_offsets=offsets).to_dict()
 
 
 def _worker(job: tuple[str, str, int]) -> dict[str, Any]:

@@ -36,6 +36,7 @@ def _summary(results: list[RouteResult]) -> dict[str, Any]:
     post = [d for r in results for d in r.post_crash_m]
     standing_hits = [r.into_standing_vehicles for r in results if r.into_standing_vehicles is not None]
     checkpoints = [p for r in results for p in r.min_speed_pct]
+    lines = [r.line_offset_m for r in results if r.line_offset_m is not None]
     return {
         "routes": len(results),
         "ds": float(np.mean([r.ds for r in results])),
@@ -59,6 +60,8 @@ def _summary(results: list[RouteResult]) -> dict[str, Any]:
         "stop_signs": int(sum(r.stop_signs for r in results)),
         "failed_to_yield": int(sum(r.failed_to_yield for r in results)),
         "scenario_timeouts": int(sum(r.scenario_timeouts for r in results)),
+        # the mean of the routes' median offsets from the route (m, left +); None when a route lacks it
+        "line_offset_m": float(np.mean(lines)) if len(lines) == len(results) else None,
         "driven_km": km,
     }
 

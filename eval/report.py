@@ -9,7 +9,7 @@ probe folder (``plantrl probe --out``). The page holds:
   collisions into standing vehicles, post-crash distance) and the paired DS difference of
   every driver against the baseline of that section (the IL policy, ``bc``, when present)
   with its 95 % bootstrap interval;
-- DS per family, drivers side by side;
+- DS per family, drivers side by side, and the line each keeps (``line_offset_m``);
 - the probes: question, headline definition, the headline per driver, the plot and frames,
   and a verdict per insight stated from the numbers: does the IL policy show the paper's
   shortcut here, and what did fine-tuning change.
@@ -112,6 +112,7 @@ def suite_section(group: dict[Path, dict[str, Any]], baseline: str | None) -> li
             _fmt(s["per_family"][f]["ds"], 1) if f in s["per_family"] else "-" for s in summaries.values()
         ]
         lines.append(f"| {f} | " + " | ".join(cells) + " |")
+    lines += _line_table(summaries, families)
     lines += ["", "### Per family", ""]
     for f in families:
         lines += [f"**{f}**", "", TABLE_HEAD[0].format(base=base), TABLE_HEAD[1]]
@@ -121,6 +122,33 @@ def suite_section(group: dict[Path, dict[str, Any]], baseline: str | None) -> li
                 lines.append(_row(name, s["per_family"][f], paired))
         lines.append("")
     return lines
+
+
+def _line_table(summaries: dict[str, dict[str, Any]], families: list[str]) -> list[str]:
+    """The line each driver keeps per family (``line_offset_m``); nothing for folders that
+    did not record it."""
+
+    def signed(line: float | None) -> str:
+        return "-" if line is None else f"{line:+.2f}"
+
+    rows = [
+        [signed(s["per_family"].get(f, {}).get("line_offset_m")) for s in summaries.values()]
+        for f in families
+    ]
+    if all(c == "-" for row in rows for c in row):
+        return []
+    overall = [signed(s.get("line_offset_m")) for s in summaries.values()]
+    lines = [
+        "",
+        "Line kept per family: the median offset from the route's centreline over a route, m, "
+        "left positive, averaged over the family's routes (a fine-tuning that moves every "
+        "family's line one way has learned a bias, not a scene):",
+        "",
+        "| family | " + " | ".join(summaries) + " |",
+        "| --- |" + " --- |" * len(summaries),
+    ]
+    lines.append("| all routes | " + " | ".join(overall) + " |")
+    return lines + [f"| {f} | " + " | ".join(row) + " |" for f, row in zip(families, rows, strict=True)]
 
 
 def _driver_role(spec: str) -> str:

@@ -28,7 +28,9 @@ def test_evaluate_writes_results_and_resumes(tmp_path: Path) -> None:
 
 
 def test_compare_and_bad_input(tmp_path: Path) -> None:
-    evaluate("expert", "short", "val", tmp_path / "e", workers=1, limit=3)
+    expert = evaluate("expert", "short", "val", tmp_path / "e", workers=1, limit=3)
+    # the expert keeps to its lane's centre between its swings past the obstacles
+    assert expert["line_offset_m"] is not None and abs(expert["line_offset_m"]) < 0.3
     evaluate("lane-follower", "short", "val", tmp_path / "l", workers=1, limit=3)
     r = compare(tmp_path / "e", tmp_path / "l")
     assert r["pairs"] == 3 and r["ci_low"] <= r["mean_diff"] <= r["ci_high"]

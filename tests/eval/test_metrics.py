@@ -116,6 +116,17 @@ def test_collisions_into_standing_vehicles_are_counted_apart() -> None:
         RouteResult.from_dict(broken)
 
 
+def test_the_line_is_the_median_offset_and_unknown_for_a_suite_with_a_route_without_it() -> None:
+    steps = [_step(1, 50), _step(2, 100, completed=True)]
+    # a swing out past an obstacle moves the mean, not the median: the line kept
+    r = route_result("s", "F", 1, steps, lateral_offsets=[0.2, 0.1, 3.5, 0.3, 0.2])
+    assert r.line_offset_m == pytest.approx(0.2)
+    other = route_result("s", "F", 2, steps, lateral_offsets=[-0.4, -0.4])
+    assert summarise([r, other])["line_offset_m"] == pytest.approx(-0.1)
+    assert summarise([r, route_result("s", "F", 3, steps)])["line_offset_m"] is None
+    assert RouteResult.from_dict(r.to_dict()).line_offset_m == pytest.approx(0.2)
+
+
 def test_paired_bootstrap_interval() -> None:
     a = {("s", i): 90.0 + (i % 3) for i in range(60)}
     b = {("s", i): 80.0 + (i % 3) for i in range(60)}

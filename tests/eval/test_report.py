@@ -11,7 +11,7 @@ import pytest
 from plantrl.eval.report import write_report
 
 
-def _summary(ds: float, suite: str, routes: int, standing: int | None) -> dict:
+def _summary(ds: float, suite: str, routes: int, standing: int | None, line: float | None = None) -> dict:
     block: dict = {
         "routes": routes,
         "ds": ds,
@@ -24,13 +24,18 @@ def _summary(ds: float, suite: str, routes: int, standing: int | None) -> dict:
     }
     if standing is not None:  # older evaluations have no such key
         block["into_standing_vehicles"] = standing
+    if line is not None:
+        block["line_offset_m"] = line
     return {**block, "suite": suite, "split": "test", "per_family": {"Accident": block}}
 
 
-def _eval_dir(root: Path, name: str, suite: str, ds: list[float], standing: int | None = None) -> Path:
+def _eval_dir(
+    root: Path, name: str, suite: str, ds: list[float], standing: int | None = None, line: float | None = None
+) -> Path:
     d = root / suite / name
     d.mkdir(parents=True)
-    (d / "summary.json").write_text(json.dumps(_summary(sum(ds) / len(ds), suite, len(ds), standing)))
+    summary = _summary(sum(ds) / len(ds), suite, len(ds), standing, line)
+    (d / "summary.json").write_text(json.dumps(summary))
     rows = [
         {"scenario": f"{suite}_accident", "seed": i, "family": "Accident", "ds": v} for i, v in enumerate(ds)
     ]
@@ -65,6 +70,20 @@ def test_the_table_counts_collisions_into_standing_vehicles_where_recorded(tmp_p
         if r.startswith("| bc") or r.startswith("| ppo")
     }
     assert rows == {"bc": "-", "ppo": "7"}
+
+
+def test_the_line_table_shows_each_drivers_line_where_recorded(tmp_path: Path) -> None:
+    old = [_eval_dir(tmp_path / "old", name, "short", [50.0, 60.0]) for name in ("bc", "ppo")]
+    assert "Line kept per family" not in write_report(old, None, tmp_path / "old.md").read_text()
+    dirs = [
+        _eval_dir(tmp_path, "bc", "short", [50.0, 60.0], line=0.05),
+        _eval_dir(tmp_path, "ppo", "short", [52.0, 62.0], line=-0.12),
+        _eval_dir(tmp_path, "lane-follower", "short", [40.0, 40.0]),  # written before the line existed
+    ]
+    text = write_report(dirs, None, tmp_path / "report.md").read_text()
+    table = text.split("Line kept per family")[1].split("### Per family")[0]
+    assert "| all routes | +0.05 | -0.12 | - |" in table
+    assert "| Accident | +0.05 | -0.12 | - |" in table
 
 
 def test_two_folders_of_one_name_and_suite_are_refused(tmp_path: Path) -> None:
