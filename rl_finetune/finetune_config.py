@@ -68,7 +68,8 @@ class FinetuneConfig:
     # the whole run; 0: off
     bc_lateral_coef: float = 0.0
     # weight of (the minibatch's mean lateral - lateral_BC)^2, m^2: the lateral change that all
-    # scenes share, where one per scene averages out; 0: off
+    # scenes share, where one per scene averages out (a minibatch's decisions come from one
+    # iteration's n_envs episodes or a few more); 0: off
     lateral_shift_coef: float = 0.0
     # the two-number affine map of the target speed after a crash; without it post-crash
     # driving stayed at 95 to 137 % of IL's
