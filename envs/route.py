@@ -102,10 +102,11 @@ class Route:
     def lateral_offset(self, position: np.ndarray, s: float) -> float:
         """Signed distance (m) of ``position`` from the centreline near arc length ``s``,
         positive to the left of the direction of travel."""
+        position = np.asarray(position, dtype=float)
         hint = int(np.clip(np.searchsorted(self.s, s), 0, self.points.shape[0] - 1))
-        idx, _, distance = self.project(np.asarray(position, dtype=float), hint)
+        idx, _, distance = self.project(position, hint)
         a, b = (idx, idx + 1) if idx + 1 < self.points.shape[0] else (idx - 1, idx)
-        seg, rel = self.points[b] - self.points[a], np.asarray(position, dtype=float) - self.points[idx]
+        seg, rel = self.points[b] - self.points[a], position - self.points[idx]
         return float(np.copysign(distance, seg[0] * rel[1] - seg[1] * rel[0]))
 
     def arc_length_of(self, point: np.ndarray) -> float:

@@ -322,26 +322,39 @@ class PlanTPolicy(ActorCriticPolicy):
         with torch.no_grad():
             return plan_vector(self.reference(self._actor_obs(obs)))
 
-    def bc_distance(self, obs: dict[str, torch.Tensor], mean: torch.Tensor) -> torch.Tensor:
-        """Mean squared distance of the plans ``mean`` from the frozen BC plans. With a crash
-        response, post-crash states (``collided``) are left out: the expert data holds none,
-        and changing them is what the crash response is for."""
-        return self._mean_before_crashes((mean - self.reference_plan(obs)).pow(2).mean(dim=1), obs)
+    def bc_distance(
+        self, obs: dict[str, torch.Tensor], mean: torch.Tensor, reference: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        """Mean squared distance of the plans ``mean`` from the frozen BC plans (``reference``,
+        computed from ``obs`` when not given: the training loop passes it once to every
+        regulariser of a minibatch). With a crash response, post-crash states (``collided``)
+        are left out: the expert data holds none, and changing them is what the crash response
+        is for."""
+        reference = self.reference_plan(obs) if reference is None else reference
+        return self._mean_before_crashes((mean - reference).pow(2).mean(dim=1), obs)
 
-    def bc_lateral_distance(self, obs: dict[str, torch.Tensor], mean: torch.Tensor) -> torch.Tensor:
+    def bc_lateral_distance(
+        self, obs: dict[str, torch.Tensor], mean: torch.Tensor, reference: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """Mean squared distance (m^2) of the lateral offset that ``speed_lateral`` reads off
-        the plans ``mean`` from the frozen BC plans' one; post-crash states left out as in
-        ``bc_distance``."""
-        return self._mean_before_crashes(self._lateral_change(obs, mean).pow(2), obs)
+        the plans ``mean`` from the frozen BC plans' one; ``reference`` and post-crash states
+        as in ``bc_distance``."""
+        return self._mean_before_crashes(self._lateral_change(obs, mean, reference).pow(2), obs)
 
-    def lateral_shift(self, obs: dict[str, torch.Tensor], mean: torch.Tensor) -> torch.Tensor:
+    def lateral_shift(
+        self, obs: dict[str, torch.Tensor], mean: torch.Tensor, reference: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """The square of the mean change (m) of the sampler's lateral offset from the frozen BC
-        plans over the batch, post-crash states left out: the part of a lateral change that
-        all scenes of the batch share, where a change per scene averages out."""
-        return self._mean_before_crashes(self._lateral_change(obs, mean), obs).pow(2)
+        plans over the batch, ``reference`` and post-crash states as in ``bc_distance``: the
+        part of a lateral change that all scenes of the batch share, where a change per scene
+        averages out."""
+        return self._mean_before_crashes(self._lateral_change(obs, mean, reference), obs).pow(2)
 
-    def _lateral_change(self, obs: dict[str, torch.Tensor], mean: torch.Tensor) -> torch.Tensor:
-        return speed_lateral(mean)[:, 1] - speed_lateral(self.reference_plan(obs))[:, 1]
+    def _lateral_change(
+        self, obs: dict[str, torch.Tensor], mean: torch.Tensor, reference: torch.Tensor | None
+    ) -> torch.Tensor:
+        reference = self.reference_plan(obs) if reference is None else reference
+        return speed_lateral(mean)[:, 1] - speed_lateral(reference)[:, 1]
 
     def _mean_before_crashes(self, per_row: torch.Tensor, obs: dict[str, torch.Tensor]) -> torch.Tensor:
         if self.actor.crash_speed_map is None:

@@ -184,12 +184,18 @@ class RegularisedPPO(PPO):
                     stop = True
                     break
                 if not frozen:
+                    # the frozen BC plans, one forward pass for all the regularisers that read them
+                    reference = (
+                        self.policy.reference_plan(obs)  # type: ignore[arg-type]
+                        if max(bc_coef, self.bc_lateral_coef, self.lateral_shift_coef) > 0
+                        else None
+                    )
                     if bc_coef > 0:
-                        bc_reg = self.policy.bc_distance(obs, mean)  # type: ignore[arg-type]
+                        bc_reg = self.policy.bc_distance(obs, mean, reference)  # type: ignore[arg-type]
                     if self.bc_lateral_coef > 0:
-                        bc_lateral_reg = self.policy.bc_lateral_distance(obs, mean)  # type: ignore[arg-type]
+                        bc_lateral_reg = self.policy.bc_lateral_distance(obs, mean, reference)  # type: ignore[arg-type]
                     if self.lateral_shift_coef > 0:
-                        lateral_shift = self.policy.lateral_shift(obs, mean)  # type: ignore[arg-type]
+                        lateral_shift = self.policy.lateral_shift(obs, mean, reference)  # type: ignore[arg-type]
                     loss = (
                         loss
                         + pg_loss
