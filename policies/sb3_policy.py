@@ -68,6 +68,25 @@ LATERAL_POINT = 5  # path point (m ahead) whose lateral offset the low-dimension
 PATH_DIMS = 2 * N_PATH
 
 
+# the object columns (x, y, yaw, speed, width, length) that a mirror along the ego's heading negates
+MIRROR_OBJECT_SIGN = (1.0, -1.0, -1.0, 1.0, 1.0, 1.0)
+
+
+def mirrored(obs: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """The observation of the scene's mirror image along the ego's heading: left and right
+    swapped for every object (lateral position and yaw negated), the route and the map
+    raster (columns run left to right); classes, speed limit and flags as they are. Padding
+    rows are zero and stay zero."""
+    out = dict(obs)
+    objects = obs["objects"]
+    out["objects"] = objects * torch.tensor(MIRROR_OBJECT_SIGN, dtype=objects.dtype, device=objects.device)
+    route = obs["route"]
+    out["route"] = route * torch.tensor((1.0, -1.0), dtype=route.dtype, device=route.device)
+    if "map" in obs:
+        out["map"] = obs["map"].flip(-1)
+    return out
+
+
 class PlanGaussian:
     """Diagonal Gaussian over the full plan, one log-std per head."""
 
@@ -193,6 +212,7 @@ class PlanTPolicy(ActorCriticPolicy):
         crash_speed_std: float = 0.0,
         critic_token: str = "value",
         isolate_crash_rows: bool = False,
+        held_parameters: tuple[str, ...] = (),
         **kwargs: Any,
     ) -> None:
         if sampler not in SAMPLERS:
@@ -208,6 +228,7 @@ class PlanTPolicy(ActorCriticPolicy):
         self.crash_speed_std = crash_speed_std  # m/s, fixed; 0: the log-std's as elsewhere
         self.critic_token = critic_token
         self.isolate_crash_rows = isolate_crash_rows
+        self.held_parameters = tuple(held_parameters)
         self._bc_state = bc_state
         self._privileged = set(PRIVILEGED_KEYS) <= set(observation_space.spaces)
         kwargs.pop("ortho_init", None)
@@ -247,10 +268,12 @@ class PlanTPolicy(ActorCriticPolicy):
         self.reference = copy.deepcopy(self.actor).requires_grad_(False).eval()
         self.value_head = ValueHead(cfg.hidden, self._privileged, collided=cfg.crash_response)
         self.log_std = nn.Parameter(torch.full((EXPLORED[self.sampler],), float(self.log_std_init)))
+        for p in held_actor_parameters(self.actor, self.held_parameters):
+            p.requires_grad_(False)  # after the copies: the critic's encoder still learns
         # one group each, so the training loop can give the critic and the crash response
         # their own learning rates (SB3's update_learning_rate would set one for all groups)
         crash = [self.actor.crash_speed_map] if self.actor.crash_speed_map is not None else []
-        actor = [p for p in self.actor_parameters() if all(p is not c for c in crash)]
+        actor = [p for p in self.actor_parameters() if p.requires_grad and all(p is not c for c in crash)]
         groups = [
             {"params": actor, "name": "actor"},
             {
@@ -290,6 +313,7 @@ class PlanTPolicy(ActorCriticPolicy):
             crash_speed_std=self.crash_speed_std,
             isolate_crash_rows=self.isolate_crash_rows,
             critic_token=self.critic_token,
+            held_parameters=self.held_parameters,
         )
         return data
 
@@ -350,6 +374,19 @@ class PlanTPolicy(ActorCriticPolicy):
         averages out."""
         return self._mean_before_crashes(self._lateral_change(obs, mean, reference), obs).pow(2)
 
+    def lateral_asymmetry(
+        self, obs: dict[str, torch.Tensor], mean: torch.Tensor, reference: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        """Mean squared sum (m^2) of the lateral change from BC in each scene and in its mirror
+        image (``mirrored``), ``reference`` and post-crash states as in ``bc_distance``. A
+        change that follows the scene (pull right for a car behind, pull left in the mirror)
+        cancels in the sum; a shift of every line one way, which the scene does not explain,
+        adds up. Costs two more forward passes, the policy's (with gradient) and BC's."""
+        mirror = mirrored(obs)
+        change = self._lateral_change(obs, mean, reference)
+        mirror_change = self._lateral_change(mirror, self.mean_plan(mirror), None)
+        return self._mean_before_crashes((change + mirror_change).pow(2), obs)
+
     def _lateral_change(
         self, obs: dict[str, torch.Tensor], mean: torch.Tensor, reference: torch.Tensor | None
     ) -> torch.Tensor:
@@ -404,6 +441,21 @@ class PlanTPolicy(ActorCriticPolicy):
     def _predict(self, observation: Any, deterministic: bool = False) -> torch.Tensor:
         dist = self.distribution(self.mean_plan(observation), observation)
         return dist.mode() if deterministic else dist.sample()
+
+
+def held_actor_parameters(actor: PlanT, names: tuple[str, ...]) -> list[nn.Parameter]:
+    """The actor's parameters whose names start with one of ``names`` (module or parameter
+    names, e.g. ``query`` or ``path_head.out``); a name that matches none raises, listing the
+    top-level names there are. The crash map is never held."""
+    params = [(n, p) for n, p in actor.named_parameters() if n != "crash_speed_map"]
+    held = []
+    for name in names:
+        matched = [p for n, p in params if n == name or n.startswith(name + ".")]
+        if not matched:
+            tops = sorted({n.split(".")[0] for n, _ in params})
+            raise ValueError(f"held_parameters: {name!r} names no PlanT parameter; its modules: {tops}")
+        held += matched
+    return held
 
 
 class _SB3Distribution:

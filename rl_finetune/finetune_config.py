@@ -71,6 +71,11 @@ class FinetuneConfig:
     # scenes share, where one per scene averages out (a minibatch's decisions come from one
     # iteration's n_envs episodes or a few more); 0: off
     lateral_shift_coef: float = 0.0
+    # weight of mean((change + change in the mirrored scene)^2), m^2, the lateral change from
+    # BC that the scene's geometry does not explain (``PlanTPolicy.lateral_asymmetry``); 0: off
+    lateral_mirror_coef: float = 0.0
+    # PlanT parameters (names or name prefixes, e.g. "query") that PPO leaves as BC had them
+    held_parameters: tuple[str, ...] = ()
     # the two-number affine map of the target speed after a crash; without it post-crash
     # driving stayed at 95 to 137 % of IL's
     crash_response: bool = True
@@ -185,7 +190,7 @@ class FinetuneConfig:
             raise ValueError(
                 "FinetuneConfig: with train_planner=false only the crash map learns; it needs crash_response"
             )
-        for name in ("bc_lateral_coef", "lateral_shift_coef"):
+        for name in ("bc_lateral_coef", "lateral_shift_coef", "lateral_mirror_coef"):
             if getattr(self, name) < 0:
                 raise ValueError(f"FinetuneConfig.{name} must be >= 0, got {getattr(self, name)}")
         if self.bc_decay_iters is not None and self.bc_decay_iters < 1:
@@ -228,6 +233,7 @@ class FinetuneConfig:
             crash_speed_std=self.crash_speed_std,
             critic_token=self.critic_token,
             isolate_crash_rows=self.isolate_crash_rows,
+            held_parameters=self.held_parameters,
         )
 
     def to_dict(self) -> dict[str, Any]:

@@ -15,7 +15,7 @@ is ``finetune.py``):
 - ``tb/``: TensorBoard (SB3's own names: ``rollout/``, ``train/``, ``time/``; ours:
   ``reward/<term>``, ``eval/ds``, ``eval/collisions_per_km``, ``eval/post_crash_m``,
   ``train/bc_reg``, ``train/bc_coef``, ``train/bc_lateral_reg``, ``train/lateral_shift``,
-  ``train/actor_frozen``,
+  ``train/lateral_asymmetry``, ``train/actor_frozen``,
   ``train/crash_speed_gain``, ``train/crash_speed_offset``);
 - ``param_drift.json``: how far each actor module moved from the BC weights.
 
@@ -25,8 +25,9 @@ value loss as SB3 computes them, plus (1) a critic warm-up, the actor frozen for
 ``bc_coef x mean((plan - plan_BC)^2)`` toward the frozen BC plan whose coefficient decays
 linearly to 0 over ``bc_decay_iters`` iterations (the whole run by default), and, held over
 the run and off by default, ``bc_lateral_coef x mean((lateral - lateral_BC)^2)`` on the
-sampler's lateral offset and ``lateral_shift_coef x mean(lateral - lateral_BC)^2`` on the
-minibatch's shared lateral change, (3) separate
+sampler's lateral offset, ``lateral_shift_coef x mean(lateral - lateral_BC)^2`` on the
+minibatch's shared lateral change and ``lateral_mirror_coef x mean((change + change in the
+mirrored scene)^2)`` (``PlanTPolicy.lateral_asymmetry``), (3) separate
 learning rates for actor and critic (the critic's ``critic_lr_scale`` times higher; SB3
 would set one for all); (4) a baseline of its own for the post-crash rows
 (``crash_baseline``, on by default); (5) ``value_epochs`` more epochs of the value loss
@@ -112,6 +113,7 @@ class RegularisedPPO(PPO):
         bc_decay_iters: int = 1,
         bc_lateral_coef: float = 0.0,
         lateral_shift_coef: float = 0.0,
+        lateral_mirror_coef: float = 0.0,
         critic_lr_scale: float = 10.0,
         crash_lr_scale: float = 1.0,
         hold_crash_lr: bool = False,
@@ -127,6 +129,7 @@ class RegularisedPPO(PPO):
         self.bc_decay_iters = max(1, bc_decay_iters)
         self.bc_lateral_coef = bc_lateral_coef
         self.lateral_shift_coef = lateral_shift_coef
+        self.lateral_mirror_coef = lateral_mirror_coef
         self.critic_lr_scale = critic_lr_scale
         self.crash_lr_scale = crash_lr_scale
         self.hold_crash_lr = hold_crash_lr
@@ -153,7 +156,8 @@ class RegularisedPPO(PPO):
         clip = self.clip_range(self._current_progress_remaining)  # type: ignore[operator]
         frozen = self.iterations_trained < self.critic_warmup_iters
         bc_coef = self.current_bc_coef()
-        terms = ("pg", "value", "entropy", "kl", "clip", "bc_reg", "bc_lateral_reg", "lateral_shift", "loss")
+        terms = ["pg", "value", "entropy", "kl", "clip", "bc_reg", "bc_lateral_reg", "lateral_shift"]
+        terms += ["lateral_asymmetry", "loss"]
         logs: dict[str, list[float]] = {k: [] for k in terms}
         stop = False  # SB3's target_kl rule: no more actor steps once the policy moved too far
         for _ in range(self.n_epochs):
@@ -177,7 +181,7 @@ class RegularisedPPO(PPO):
                 value_loss = F.mse_loss(batch.returns, values.flatten())
                 entropy_loss = -entropy.mean()
                 loss = self.vf_coef * value_loss
-                bc_reg = bc_lateral_reg = lateral_shift = torch.zeros(())
+                bc_reg = bc_lateral_reg = lateral_shift = lateral_asymmetry = torch.zeros(())
                 with torch.no_grad():
                     kl = float(((ratio - 1) - log_ratio).mean())
                 if self.target_kl is not None and kl > 1.5 * self.target_kl and not frozen:
@@ -185,9 +189,10 @@ class RegularisedPPO(PPO):
                     break
                 if not frozen:
                     # the frozen BC plans, one forward pass for all the regularisers that read them
+                    lateral_coefs = (self.bc_lateral_coef, self.lateral_shift_coef, self.lateral_mirror_coef)
                     reference = (
                         self.policy.reference_plan(obs)  # type: ignore[arg-type]
-                        if max(bc_coef, self.bc_lateral_coef, self.lateral_shift_coef) > 0
+                        if max(bc_coef, *lateral_coefs) > 0
                         else None
                     )
                     if bc_coef > 0:
@@ -196,6 +201,8 @@ class RegularisedPPO(PPO):
                         bc_lateral_reg = self.policy.bc_lateral_distance(obs, mean, reference)  # type: ignore[arg-type]
                     if self.lateral_shift_coef > 0:
                         lateral_shift = self.policy.lateral_shift(obs, mean, reference)  # type: ignore[arg-type]
+                    if self.lateral_mirror_coef > 0:
+                        lateral_asymmetry = self.policy.lateral_asymmetry(obs, mean, reference)  # type: ignore[arg-type]
                     loss = (
                         loss
                         + pg_loss
@@ -203,6 +210,7 @@ class RegularisedPPO(PPO):
                         + bc_coef * bc_reg
                         + self.bc_lateral_coef * bc_lateral_reg
                         + self.lateral_shift_coef * lateral_shift
+                        + self.lateral_mirror_coef * lateral_asymmetry
                     )
                 self.policy.optimizer.zero_grad()
                 loss.backward()
@@ -219,6 +227,7 @@ class RegularisedPPO(PPO):
                     ("bc_reg", bc_reg),
                     ("bc_lateral_reg", bc_lateral_reg),
                     ("lateral_shift", lateral_shift),
+                    ("lateral_asymmetry", lateral_asymmetry),
                     ("loss", loss),
                 ):
                     logs[key].append(value.item())
@@ -249,6 +258,7 @@ class RegularisedPPO(PPO):
         record("train/bc_coef", bc_coef)
         record("train/bc_lateral_reg", float(np.mean(logs["bc_lateral_reg"])))
         record("train/lateral_shift", float(np.mean(logs["lateral_shift"])))
+        record("train/lateral_asymmetry", float(np.mean(logs["lateral_asymmetry"])))
         record("train/actor_frozen", float(frozen))
         speed_map = self.policy.actor.crash_speed_map
         if speed_map is not None:
@@ -448,6 +458,7 @@ def finetune_run(
                     bc_decay_iters=cfg.resolved_bc_decay_iters,
                     bc_lateral_coef=cfg.bc_lateral_coef,
                     lateral_shift_coef=cfg.lateral_shift_coef,
+                    lateral_mirror_coef=cfg.lateral_mirror_coef,
                     critic_lr_scale=cfg.critic_lr_scale,
                     value_epochs=cfg.value_epochs,
                     crash_lr_scale=cfg.crash_lr / cfg.lr,

@@ -17,7 +17,13 @@ from plantrl.envs.env import PlanTDrivingEnv
 from plantrl.envs.plan import Plan
 from plantrl.policies import checkpoint
 from plantrl.policies.plant import PlanT, plan_vector
-from plantrl.policies.sb3_policy import PlanTPolicy, SpeedLateralGaussian, adjust_plan, speed_lateral
+from plantrl.policies.sb3_policy import (
+    PlanTPolicy,
+    SpeedLateralGaussian,
+    adjust_plan,
+    mirrored,
+    speed_lateral,
+)
 
 SCENARIO = "parked_obstacle"
 
@@ -232,6 +238,66 @@ def test_the_lateral_regularisers_read_the_samplers_lateral_offset_before_crashe
     assert float(policy.lateral_shift(pair, apart)) < 1e-10
     assert float(policy.lateral_shift(pair, together)) == pytest.approx(0.09, rel=1e-4)
     assert float(policy.bc_lateral_distance(pair, apart)) == pytest.approx(0.09, rel=1e-4)
+
+
+def test_the_mirror_swaps_left_and_right_and_twice_gives_the_scene_back(bc_checkpoint: Path) -> None:
+    policy = _ppo(bc_checkpoint).policy
+    batch = policy.obs_to_tensor(_recorded_observations(2)[1])[0]
+    mirror = mirrored(batch)
+    objects, flipped = batch["objects"], mirror["objects"]
+    assert int((batch["object_class"] > 0).sum()) > 0 and float(objects[..., 1].abs().max()) > 0.5
+    torch.testing.assert_close(flipped[..., 1:3], -objects[..., 1:3])
+    torch.testing.assert_close(flipped[..., [0, 3, 4, 5]], objects[..., [0, 3, 4, 5]])
+    torch.testing.assert_close(mirror["route"][..., 1], -batch["route"][..., 1])
+    torch.testing.assert_close(mirror["object_class"], batch["object_class"])
+    for key, value in mirrored(mirror).items():
+        torch.testing.assert_close(value, batch[key])
+    raster = torch.arange(6.0).reshape(1, 2, 3)  # columns run left to right
+    assert mirrored({**batch, "map": raster})["map"][0, 0].tolist() == [2.0, 1.0, 0.0]
+
+
+def test_the_mirror_regulariser_lets_a_change_that_follows_the_scene_pass_and_a_shift_not(
+    bc_checkpoint: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    policy = _ppo(bc_checkpoint, crash_response=True).policy
+    batch = policy.obs_to_tensor(_recorded_observations(2)[1])[0]
+    with torch.no_grad():
+        assert float(policy.lateral_asymmetry(batch, policy.mean_plan(batch))) < 1e-10  # BC itself
+
+    def moved(shift: Any) -> Any:
+        def mean_plan(obs: dict[str, torch.Tensor]) -> torch.Tensor:
+            reference = policy.reference_plan(obs)
+            delta = torch.zeros(reference.shape[0], 2)
+            delta[:, 1] = shift(obs)
+            return adjust_plan(reference, speed_lateral(reference) + delta)
+
+        return mean_plan
+
+    # 0.3 m toward the nearest object's side: in the mirror that side is the other one
+    toward_object = moved(lambda obs: 0.3 * torch.sign(obs["objects"][:, 0, 1]))
+    monkeypatch.setattr(policy, "mean_plan", toward_object)
+    assert float(policy.lateral_asymmetry(batch, toward_object(batch))) < 1e-10
+    right = moved(lambda obs: torch.full((obs["objects"].shape[0],), -0.3))  # every line 0.3 m right
+    monkeypatch.setattr(policy, "mean_plan", right)
+    assert float(policy.lateral_asymmetry(batch, right(batch))) == pytest.approx(0.36, rel=1e-4)
+    crashed = {**batch, "collided": torch.ones(1, 1)}
+    assert float(policy.lateral_asymmetry(crashed, right(crashed))) == 0.0
+
+
+def test_held_parameters_stay_as_bc_had_them_while_the_rest_and_the_critic_learn(
+    bc_checkpoint: Path,
+) -> None:
+    ppo = _ppo(bc_checkpoint, crash_response=True, held_parameters=("query", "path_head.out"))
+    policy = ppo.policy
+    before = {n: p.detach().clone() for n, p in policy.actor.named_parameters()}
+    ppo.learn(16)
+    after = dict(policy.actor.named_parameters())
+    held = [n for n in before if n == "query" or n.startswith("path_head.out.")]
+    assert held and all(torch.equal(before[n], after[n]) for n in held)
+    assert any(not torch.equal(before[n], after[n]) for n in before if n not in held)
+    assert policy.critic.path_head.out.weight.requires_grad  # the critic's copy is its own
+    with pytest.raises(ValueError, match="'quer' names no PlanT parameter; its modules: .*'query'"):
+        _ppo(bc_checkpoint, held_parameters=("quer",))
 
 
 def test_isolated_post_crash_rows_train_the_crash_response_only(bc_checkpoint: Path) -> None:

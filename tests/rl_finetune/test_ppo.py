@@ -96,6 +96,8 @@ def test_the_bc_regulariser_decays_over_the_whole_run_unless_told() -> None:
         FinetuneConfig(bc_lateral_coef=-1.0)
     with pytest.raises(ValueError, match="lateral_shift_coef must be >= 0"):
         FinetuneConfig(lateral_shift_coef=-1.0)
+    with pytest.raises(ValueError, match="lateral_mirror_coef must be >= 0"):
+        FinetuneConfig(lateral_mirror_coef=-1.0)
 
 
 @pytest.mark.slow
