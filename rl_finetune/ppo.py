@@ -156,8 +156,21 @@ class RegularisedPPO(PPO):
         clip = self.clip_range(self._current_progress_remaining)  # type: ignore[operator]
         frozen = self.iterations_trained < self.critic_warmup_iters
         bc_coef = self.current_bc_coef()
-        terms = ["pg", "value", "entropy", "kl", "clip", "bc_reg", "bc_lateral_reg", "lateral_shift"]
-        terms += ["lateral_asymmetry", "loss"]
+        terms = (
+            "pg",
+            "value",
+            "entropy",
+            "kl",
+            "clip",
+            "bc_reg",
+            "bc_lateral_reg",
+            "lateral_shift",
+            "lateral_asymmetry",
+            "loss",
+        )
+        # the frozen BC plans, one forward pass a minibatch for all the regularisers that read them
+        lateral_coefs = (self.bc_lateral_coef, self.lateral_shift_coef, self.lateral_mirror_coef)
+        needs_reference = max(bc_coef, *lateral_coefs) > 0
         logs: dict[str, list[float]] = {k: [] for k in terms}
         stop = False  # SB3's target_kl rule: no more actor steps once the policy moved too far
         for _ in range(self.n_epochs):
@@ -188,12 +201,8 @@ class RegularisedPPO(PPO):
                     stop = True
                     break
                 if not frozen:
-                    # the frozen BC plans, one forward pass for all the regularisers that read them
-                    lateral_coefs = (self.bc_lateral_coef, self.lateral_shift_coef, self.lateral_mirror_coef)
                     reference = (
-                        self.policy.reference_plan(obs)  # type: ignore[arg-type]
-                        if max(bc_coef, *lateral_coefs) > 0
-                        else None
+                        self.policy.reference_plan(obs) if needs_reference else None  # type: ignore[arg-type]
                     )
                     if bc_coef > 0:
                         bc_reg = self.policy.bc_distance(obs, mean, reference)  # type: ignore[arg-type]
