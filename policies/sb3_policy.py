@@ -38,6 +38,9 @@
   head's own, so the policy gradient reaches the path only through what the two heads
   share.
 
+  With ``noise_hold`` k > 1 the rollout's lateral draw is held for k decisions
+  (``_exploration_noise``).
+
 Deterministic actions are the head's plan in every case: before any update the policy
 drives exactly as the BC model does.
 """
@@ -154,8 +157,10 @@ class SpeedLateralGaussian:
         explored = mean if lateral else mean[:, :1]
         self.normal = torch.distributions.Normal(explored, std.expand_as(explored))
 
-    def sample(self) -> torch.Tensor:
-        draw = self.normal.rsample()
+    def sample(self, noise: torch.Tensor | None = None) -> torch.Tensor:
+        """A sample; ``noise``: the standard-normal draw to use, as ``self.normal``'s shape (None:
+        a new one)."""
+        draw = self.normal.rsample() if noise is None else self.normal.loc + self.normal.scale * noise
         return adjust_plan(self.mean_plan, draw if self.lateral else torch.cat([draw, self.mean_lateral], 1))
 
     def mode(self) -> torch.Tensor:
@@ -213,6 +218,7 @@ class PlanTPolicy(ActorCriticPolicy):
         critic_token: str = "value",
         isolate_crash_rows: bool = False,
         held_parameters: tuple[str, ...] = (),
+        noise_hold: int = 1,
         **kwargs: Any,
     ) -> None:
         if sampler not in SAMPLERS:
@@ -229,6 +235,11 @@ class PlanTPolicy(ActorCriticPolicy):
         self.critic_token = critic_token
         self.isolate_crash_rows = isolate_crash_rows
         self.held_parameters = tuple(held_parameters)
+        if noise_hold < 1:
+            raise ValueError(f"noise_hold must be >= 1 decision, got {noise_hold}")
+        self.noise_hold = noise_hold
+        self._held_noise: torch.Tensor | None = None  # the rollout's draw and how often it was used
+        self._held_uses = 0
         self._bc_state = bc_state
         self._privileged = set(PRIVILEGED_KEYS) <= set(observation_space.spaces)
         kwargs.pop("ortho_init", None)
@@ -314,6 +325,7 @@ class PlanTPolicy(ActorCriticPolicy):
             isolate_crash_rows=self.isolate_crash_rows,
             critic_token=self.critic_token,
             held_parameters=self.held_parameters,
+            noise_hold=self.noise_hold,
         )
         return data
 
@@ -426,8 +438,31 @@ class PlanTPolicy(ActorCriticPolicy):
         self, obs: dict[str, torch.Tensor], deterministic: bool = False
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         dist = self.distribution(self.mean_plan(obs), obs)
-        actions = dist.mode() if deterministic else dist.sample()
+        if deterministic:
+            actions = dist.mode()
+        elif isinstance(dist, SpeedLateralGaussian):
+            actions = dist.sample(self._exploration_noise(dist.normal.loc.shape))
+        else:
+            actions = dist.sample()
         return actions, self.predict_values(obs), dist.log_prob(actions)
+
+    def _exploration_noise(self, shape: torch.Size) -> torch.Tensor | None:
+        """The standard-normal draw of the rollout's samples. With ``noise_hold`` k > 1 each
+        env's lateral draw is held for k decisions (k x 0.25 s), as gSDE's
+        ``sde_sample_freq`` holds its noise: a lateral draw renewed at every decision is
+        smoothed away by the path's controller, so one sample changes little of what follows
+        and its advantage is mostly noise, while a held one moves the car for the length of a
+        manoeuvre. The target speed's draw stays new at every decision: a slow draw held for
+        seconds would make stopping short look like the way through every scene. Each action is still N(mean,
+        std) on its own, the probability PPO's ratio reads. None: new draws each decision."""
+        if self.noise_hold == 1:
+            return None
+        held = self._held_noise
+        if held is None or held.shape != shape or self._held_uses >= self.noise_hold:
+            held = self._held_noise = torch.randn(shape, device=self.device)
+            self._held_uses = 0
+        self._held_uses += 1
+        return torch.cat([torch.randn(shape[0], 1, device=self.device), held[:, 1:]], dim=1)
 
     def evaluate_actions(  # type: ignore[override]
         self, obs: dict[str, torch.Tensor], actions: torch.Tensor

@@ -52,6 +52,9 @@ class FinetuneConfig:
     # one Adam step already passed target_kl, and the actor did not move; "speed": the target
     # speed alone, the path's lateral offset left to the head
     sampler: str = "speed_lateral"
+    # decisions one exploration draw is held for (PlanTPolicy._exploration_noise); 1: a new
+    # draw each decision
+    noise_hold: int = 1
     # the critic reads the encoder through one learned token ("value"); "plan" runs a quarter slower
     critic_token: str = "value"
     # None: per sampler ("plan" -2, "speed_lateral" -1: about 0.4 m/s and 0.4 m, small enough
@@ -132,6 +135,13 @@ class FinetuneConfig:
             raise ValueError(f"FinetuneConfig.soup must be one of {SOUPS}, got {self.soup!r}")
         if self.vec_env not in VEC_ENVS:
             raise ValueError(f"FinetuneConfig.vec_env must be one of {VEC_ENVS}, got {self.vec_env!r}")
+        if self.noise_hold < 1:
+            raise ValueError(f"FinetuneConfig.noise_hold must be >= 1 decision, got {self.noise_hold}")
+        if self.noise_hold > 1 and self.sampler != "speed_lateral":
+            raise ValueError(
+                f"FinetuneConfig: noise_hold holds the lateral draw of sampler 'speed_lateral'; "
+                f"sampler {self.sampler!r} has none to hold"
+            )
         if self.value_epochs < 0:
             raise ValueError(f"FinetuneConfig.value_epochs must be >= 0, got {self.value_epochs}")
         for name in ("total_decisions", "n_envs", "n_steps", "batch_size", "n_epochs"):
@@ -234,6 +244,7 @@ class FinetuneConfig:
             critic_token=self.critic_token,
             isolate_crash_rows=self.isolate_crash_rows,
             held_parameters=self.held_parameters,
+            noise_hold=self.noise_hold,
         )
 
     def to_dict(self) -> dict[str, Any]:

@@ -332,3 +332,21 @@ def test_isolated_post_crash_rows_train_the_crash_response_only(bc_checkpoint: P
     assert planner > 0  # the other rows train the planner as before
     with pytest.raises(ValueError, match="isolate_crash_rows needs a PlanT with crash_response"):
         _ppo(bc_checkpoint, crash_response=False, isolate_crash_rows=True)
+
+
+def test_a_held_lateral_draw_shifts_the_samples_alike_for_noise_hold_decisions(
+    bc_checkpoint: Path,
+) -> None:
+    observation = _recorded_observations(1)[0]
+    for hold in (1, 3):
+        policy = _ppo(bc_checkpoint, crash_response=True, noise_hold=hold).policy
+        obs = policy.obs_to_tensor(observation)[0]
+        with torch.no_grad():
+            mean = speed_lateral(policy.mean_plan(obs))
+            draws = [speed_lateral(policy(obs)[0]) - mean for _ in range(4)]
+        lateral_held = [torch.allclose(a[:, 1], b[:, 1]) for a, b in zip(draws, draws[1:], strict=False)]
+        assert lateral_held == ([False] * 3 if hold == 1 else [True, True, False]), hold
+        # the target speed's draw is new at every decision either way
+        assert not any(torch.allclose(a[:, 0], b[:, 0]) for a, b in zip(draws, draws[1:], strict=False))
+    with pytest.raises(ValueError, match="noise_hold must be >= 1"):
+        _ppo(bc_checkpoint, noise_hold=0)

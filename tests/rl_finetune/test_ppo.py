@@ -47,6 +47,15 @@ def test_the_crash_baseline_centres_the_post_crash_rows_only() -> None:
     assert torch.equal(centred_within_crashes(adv, {}), adv)
 
 
+def test_a_held_draw_needs_a_lateral_one_and_a_hold_of_one_decision_or_more(tiny_plant_run: Path) -> None:
+    # speed_lateral, the default sampler, takes it, and the policy is built with it
+    assert FinetuneConfig(noise_hold=8).policy_kwargs(tiny_plant_run / "model.pt")["noise_hold"] == 8
+    with pytest.raises(ValueError, match="sampler 'speed' has none to hold"):
+        FinetuneConfig(noise_hold=8, sampler="speed")
+    with pytest.raises(ValueError, match="noise_hold must be >= 1"):
+        FinetuneConfig(noise_hold=0)
+
+
 @pytest.mark.parametrize("option", ["isolate_crash_rows", "crash_baseline"])
 def test_post_crash_options_without_the_crash_response_are_refused(option: str) -> None:
     others_off = {"isolate_crash_rows": False, "crash_baseline": False, option: True}
