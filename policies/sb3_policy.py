@@ -453,8 +453,9 @@ class PlanTPolicy(ActorCriticPolicy):
         smoothed away by the path's controller, so one sample changes little of what follows
         and its advantage is mostly noise, while a held one moves the car for the length of a
         manoeuvre. The target speed's draw stays new at every decision: a slow draw held for
-        seconds would make stopping short look like the way through every scene. Each action is still N(mean,
-        std) on its own, the probability PPO's ratio reads. None: new draws each decision."""
+        seconds would make stopping short look like the way through every scene. Each action
+        is still N(mean, std) on its own, the probability PPO's ratio reads. None: new draws
+        each decision."""
         if self.noise_hold == 1:
             return None
         held = self._held_noise

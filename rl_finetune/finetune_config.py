@@ -52,8 +52,9 @@ class FinetuneConfig:
     # one Adam step already passed target_kl, and the actor did not move; "speed": the target
     # speed alone, the path's lateral offset left to the head
     sampler: str = "speed_lateral"
-    # decisions one exploration draw is held for (PlanTPolicy._exploration_noise); 1: a new
-    # draw each decision
+    # decisions one lateral exploration draw is held for (PlanTPolicy._exploration_noise); 1: a
+    # new draw each decision; 8 with lateral_mirror_coef gained the quick preset's obstacle
+    # families and lost InvadingTurn (docs/ppo.md, "The main job")
     noise_hold: int = 1
     # the critic reads the encoder through one learned token ("value"); "plan" runs a quarter slower
     critic_token: str = "value"
