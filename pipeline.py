@@ -55,9 +55,7 @@ class PipelinePreset:
     probe_seeds: int | None  # probe seeds per probe; None = all 5
     workers: int = 2
     ppo_n_steps: int = 128
-    # One PPO run per seed, several trained at once and their greedy soup kept
-    # (FinetuneConfig.seeds, soup). The small presets train one: three would take about
-    # twice the wall time, and the soup was measured at the full budget only (docs/ppo.md)
+    # One PPO run per seed and their greedy soup on short/val (FinetuneConfig.seeds, soup)
     ppo_seeds: tuple[int, ...] = (0,)
 
 
@@ -89,6 +87,9 @@ PIPELINE_PRESETS = {
         ppo_critic_warmup_iters=2,
         eval_routes=66,  # 6 per family
         probe_seeds=2,
+        # runs from one BC model end far apart on short/test (DS 65.4 to 70.0 from one BC of
+        # 66.5); the greedy soup picks on short/val, and two runs cost about 4 min here
+        ppo_seeds=(0, 1, 2),
     ),
     "cpu": PipelinePreset(
         collect_routes=660,
@@ -205,7 +206,7 @@ def run_pipeline(preset_name: str, out: Path) -> dict[str, Any]:
             model_overrides={"path_base": p.path_base},
         )
     bc = dagger["stages"][-1]["train"]
-    runs = f"{len(p.ppo_seeds)} runs at once, their greedy soup" if len(p.ppo_seeds) > 1 else "one run"
+    runs = f"{len(p.ppo_seeds)} runs, their greedy soup" if len(p.ppo_seeds) > 1 else "one run"
     _stage(3, f"finetune: PPO for {p.ppo_decisions} decisions ({runs}) -> {out / 'ppo'}")
     ppo_cfg = FinetuneConfig(
         total_decisions=p.ppo_decisions,

@@ -1,4 +1,4 @@
-"""``FinetuneConfig``: the typed config of PPO fine-tuning, one run or several at once.
+"""``FinetuneConfig``: the typed config of PPO fine-tuning, one run or several.
 
 Each default carries a one-line reason; what else was measured is in docs/ppo.md,
 "Alternatives measured".
@@ -118,8 +118,8 @@ class FinetuneConfig:
     eval_every: int = 15  # iterations between validation evaluations (0: never); 12 in a default run
     eval_routes: int = 22  # the first routes of the eval split: 2 per short family
     eval_workers: int = 2
-    torch_threads: int = 2  # per run: three runs at once share 2 cores best so
-    # one run per seed, trained at once; three because runs from one model end far apart
+    torch_threads: int = 2  # the learner's, per run: the 2 cores of the reference machine
+    # one run per seed; three because runs from one model end far apart
     # (collisions 38 to 87 % of IL's), and their soup drives better than a run on average
     seeds: tuple[int, ...] = (10, 11, 12)
     # how several runs make model.pt: "greedy" (Wortsman et al., 2022) keeps a run in the

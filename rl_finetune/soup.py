@@ -1,4 +1,4 @@
-"""Several PPO runs from one BC model, trained at once, and a mean of their weights.
+"""Several PPO runs from one BC model and a mean of their weights.
 
 Why: PPO runs from one starting model end far apart (docs/ppo.md), while each moves the
 BC weights by about 0.1 %, so their mean is a model near all of them: a "model soup".
@@ -6,9 +6,9 @@ BC weights by about 0.1 %, so their mean is a model near all of them: a "model s
 seed; ``finetune_several(init, out, cfg)``
 
 - trains one whole run per seed into ``out/seed_<n>/`` (``ppo.finetune_run``: resumable,
-  with its own ``ppo.zip``, TensorBoard, eval history and exports), all at once, each in a
-  process of its own (the spawn start method: its envs are processes again) or, with the
-  ``ray`` backend, in a Ray task of its own;
+  with its own ``ppo.zip``, TensorBoard, eval history and exports), each in a process of its
+  own (the spawn start method: its envs are processes again), as many at once as the cores
+  hold (``run_cores``), or, with the ``ray`` backend, in a Ray task of its own;
 - then writes to ``out``: ``config.json`` (the config with all seeds); ``model.pt``, the
   mean of the weights of some or all of the runs' final ``model.pt`` (what ``evaluate
   --driver ppo:OUT`` reads), chosen by ``FinetuneConfig.soup``: "greedy" (the default),
@@ -28,6 +28,7 @@ import ctypes
 import hashlib
 import json
 import multiprocessing
+import multiprocessing.connection
 import os
 import signal
 import sys
@@ -78,9 +79,9 @@ def finetune_several(
     backend: str | None = None,
     device: str = "cpu",
 ) -> dict[str, Any]:
-    """Train (or resume) one run per seed of ``cfg.seeds`` at once; write a weight mean of
-    them (``cfg.soup``). Returns the summary: the runs' budget, wall time, throughput of all
-    runs together, the soup, the mean's drift from BC and each run's own summary.
+    """Train (or resume) one run per seed of ``cfg.seeds``; write a weight mean of them
+    (``cfg.soup``). Returns the summary: the runs' budget, wall time, each run's throughput,
+    the soup, the mean's drift from BC and each run's own summary.
 
     ``backend`` (``plantrl/parallel.py``): ``local`` trains the runs as processes of this
     machine; ``ray`` as one Ray task each, on whichever node has room for its envs and its
@@ -95,6 +96,7 @@ def finetune_several(
             _train_on_ray(ckpt, out, cfg, device)
         else:
             _train_locally(ckpt, out, cfg, progress_bar, device)
+        train_seconds = time.perf_counter() - start
         members = {s: json.loads((member_folder(out, s) / "finetune.json").read_text()) for s in cfg.seeds}
         soup_start = time.perf_counter()
         if cfg.soup == "greedy":
@@ -114,9 +116,10 @@ def finetune_several(
             # this command's wall time (training, if any was left, and the soup), and the soup's
             # part of it; each run's own training time is in members
             "seconds": time.perf_counter() - start,
+            "train_seconds": train_seconds,
             "soup_seconds": time.perf_counter() - soup_start,
-            # all runs together, over the time they ran side by side
-            "decisions_per_s": sum(m["decisions_per_s"] for m in members.values()),
+            # each run's own, while it trained (with the others that shared the cores then)
+            "run_decisions_per_s": {str(s): m["decisions_per_s"] for s, m in members.items()},
             "soup": soup,
             "param_drift": drift,
             "members": {
@@ -127,34 +130,52 @@ def finetune_several(
         return summary
 
 
+def run_cores(cfg: FinetuneConfig, available: int) -> int:
+    """The cores one run keeps busy, out of ``available``: its env processes step while its
+    learner waits, then the learner computes on ``torch_threads`` while they wait. More runs
+    than the cores hold only slow each other down: on 2 cores three runs of the ``quick``
+    pipeline at once made 12 to 16 decisions/s each, one alone 126 (docs/ppo.md)."""
+    envs = cfg.n_envs if cfg.vec_env == "subproc" else 1  # "ray": the actors claim their own
+    return max(1, min(available, max(envs, cfg.torch_threads)))
+
+
 def _train_locally(ckpt: Path, out: Path, cfg: FinetuneConfig, progress_bar: bool, device: str) -> None:
     context = multiprocessing.get_context("spawn")  # no forked torch threads or open pipes
-    runs = []
-    for position, seed in enumerate(cfg.seeds):
-        process = context.Process(
-            target=_train_member,
-            args=(
-                str(ckpt),
-                str(member_folder(out, seed)),
-                cfg.member(seed),
-                position,
-                progress_bar,
-                os.getpid(),
-                device,
-            ),
-            name=f"finetune-seed-{seed}",
-        )
-        process.start()
-        runs.append((seed, process))
+    cores = os.cpu_count() or 1
+    at_once = max(1, cores // run_cores(cfg, cores))
+    waiting = list(enumerate(cfg.seeds))
+    running: list[tuple[int, multiprocessing.process.BaseProcess]] = []
+    finished: list[tuple[int, int | None]] = []
     try:
-        for _, process in runs:
-            process.join()
+        while waiting or running:
+            while waiting and len(running) < at_once:
+                position, seed = waiting.pop(0)
+                process = context.Process(
+                    target=_train_member,
+                    args=(
+                        str(ckpt),
+                        str(member_folder(out, seed)),
+                        cfg.member(seed),
+                        position,
+                        progress_bar,
+                        os.getpid(),
+                        device,
+                    ),
+                    name=f"finetune-seed-{seed}",
+                )
+                process.start()
+                running.append((seed, process))
+            multiprocessing.connection.wait([process.sentinel for _, process in running])
+            for done in [run for run in running if not run[1].is_alive()]:
+                done[1].join()
+                finished.append((done[0], done[1].exitcode))
+                running.remove(done)
     finally:  # interrupted: stop the others too; each resumes from its last finished iteration
-        for _, process in runs:
-            if process.is_alive():
-                process.terminate()
-                process.join()
-    _raise_for([seed for seed, process in runs if process.exitcode != 0], out)
+        for _, alive in running:
+            if alive.is_alive():
+                alive.terminate()
+                alive.join()
+    _raise_for([seed for seed, code in finished if code != 0], out)
 
 
 def _train_member_task(init: str, out: str, cfg: FinetuneConfig, device: str) -> None:
@@ -163,9 +184,9 @@ def _train_member_task(init: str, out: str, cfg: FinetuneConfig, device: str) ->
 
 def _train_on_ray(ckpt: Path, out: Path, cfg: FinetuneConfig, device: str) -> None:
     ray = connect_ray(os.cpu_count() or 1)
-    # a run's CPUs: its env processes and its learner, as far as the cluster has them; a
-    # task whose worker dies runs again and resumes from the run folder
-    cpus = min(cfg.n_envs + 1, ray.cluster_resources().get("CPU", 1))
+    # a run's CPUs as on one machine, as far as the cluster has them; a task whose worker
+    # dies runs again and resumes from the run folder
+    cpus = run_cores(cfg, int(ray.cluster_resources().get("CPU", 1)))
     task = ray.remote(num_cpus=cpus, max_retries=3)(_train_member_task)
     refs = {
         seed: task.remote(str(ckpt), str(member_folder(out, seed)), cfg.member(seed), device)

@@ -1,4 +1,4 @@
-"""Several PPO runs at once and the mean of their weights (uniform or the greedy soup); the
+"""Several PPO runs and the mean of their weights (uniform or the greedy soup); the
 ``seeds`` config."""
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from plantrl.rl_finetune import soup
 from plantrl.rl_finetune.finetune import finetune
 from plantrl.rl_finetune.finetune_config import FinetuneConfig
 from plantrl.rl_finetune.ppo import start_run_folder
-from plantrl.rl_finetune.soup import RunsFailed, greedy_soup, member_folder
+from plantrl.rl_finetune.soup import RunsFailed, greedy_soup, member_folder, run_cores
 
 # three iterations per run: the first is the critic warm-up, the second moves the actor, the
 # third's learning rate has decayed to 0
@@ -116,6 +116,27 @@ def test_a_failed_run_is_named_and_writes_no_mean(tiny_plant_run: Path, tmp_path
         finetune(tiny_plant_run, out, cfg, progress_bar=False)
     assert (member_folder(out, 0) / "model.pt").exists()  # the other run finished
     assert not (out / "model.pt").exists()
+
+
+def test_a_run_claims_the_cores_its_envs_or_its_learner_keep_busy() -> None:
+    default = FinetuneConfig()  # 4 env processes, 2 learner threads
+    assert run_cores(default, 2) == 2 and run_cores(default, 16) == 4
+    assert run_cores(FinetuneConfig(n_envs=8), 16) == 8
+    assert run_cores(FinetuneConfig(vec_env="dummy", torch_threads=1), 2) == 1
+    assert run_cores(FinetuneConfig(vec_env="dummy", torch_threads=3), 2) == 2
+
+
+@pytest.mark.slow
+def test_on_one_core_the_runs_train_one_after_another(
+    tiny_plant_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(soup.os, "cpu_count", lambda: 1)
+    out = tmp_path / "ppo"
+    finetune(tiny_plant_run, out, FinetuneConfig(**{**TWO_RUNS, "total_decisions": 32}), progress_bar=False)
+    # seed 1 wrote its folder only after seed 0 had exported its model
+    first_done = (member_folder(out, 0) / "model.pt").stat().st_mtime_ns
+    assert (member_folder(out, 1) / "config.json").stat().st_mtime_ns >= first_done
+    assert (out / "model.pt").exists()
 
 
 def test_seeds_are_distinct_integers_and_a_config_from_before_them_reads_as_one_run(
