@@ -24,8 +24,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--seeds",
         default=None,
-        help="one PPO run per seed, e.g. 10,11,12 (the default): several train (as many at once as "
-        "the cores hold) and the "
+        help="one PPO run per seed, e.g. 10,11,12 (the default): several train at once and the "
         "result is a mean of their weights (FinetuneConfig.soup: greedy on the validation split, "
         "or uniform); one seed: a single run",
     )

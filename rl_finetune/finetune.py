@@ -1,6 +1,6 @@
 """``finetune(init, out, cfg)``: PPO fine-tuning of a BC PlanT, the entry point of the
 ``plantrl finetune`` command. One seed: one run into ``out`` (``ppo.py``). Several: one run
-per seed into ``out/seed_<n>/``, as many at once as the cores hold, and ``out/model.pt`` made from their
+per seed, trained at once into ``out/seed_<n>/``, and ``out/model.pt`` made from their
 weights (``soup.py``). With ``cfg.auto_focus`` the IL first drives some training routes and
 the focus of the episodes is set from them, once for all seeds (``auto_focus.py``)."""
 
@@ -24,10 +24,9 @@ def finetune(
     device: str = "cpu",
 ) -> dict[str, Any]:
     """Run (or resume) PPO fine-tuning; returns the run's summary. Several ``cfg.seeds``:
-    one run per seed, as many at once as the cores hold, and a mean of their weights
-    (``soup.py``), the runs as local processes or Ray tasks (``backend``). One seed runs
-    here; its envs go to Ray with ``cfg.vec_env = "ray"``. ``device``: where each learner
-    sits (``auto``, ``cpu``, ``cuda``)."""
+    one run per seed, all at once, and a mean of their weights (``soup.py``), the runs as
+    local processes or Ray tasks (``backend``). One seed runs here; its envs go to Ray with
+    ``cfg.vec_env = "ray"``. ``device``: where each learner sits (``auto``, ``cpu``, ``cuda``)."""
     cfg = resolve_auto_focus(init, out, cfg)
     if len(cfg.seeds) > 1:
         return finetune_several(init, out, cfg, progress_bar, backend, device)

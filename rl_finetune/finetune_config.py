@@ -118,7 +118,9 @@ class FinetuneConfig:
     eval_every: int = 15  # iterations between validation evaluations (0: never); 12 in a default run
     eval_routes: int = 22  # the first routes of the eval split: 2 per short family
     eval_workers: int = 2
-    torch_threads: int = 2  # the learner's, per run: the 2 cores of the reference machine
+    # the learner's, per run; runs trained at once get fewer where the cores are fewer than
+    # their threads (soup.learner_threads)
+    torch_threads: int = 2
     # one run per seed; three because runs from one model end far apart
     # (collisions 38 to 87 % of IL's), and their soup drives better than a run on average
     seeds: tuple[int, ...] = (10, 11, 12)

@@ -427,10 +427,14 @@ def finetune_run(
     progress_bar: bool = True,
     bar_position: int = 0,
     device: str = "cpu",
+    torch_threads: int | None = None,
 ) -> dict[str, Any]:
     """Run (or resume) one PPO run (``cfg`` with one seed) into ``out``; returns its summary.
-    ``device``: where the learner sits (``auto``, ``cpu`` or ``cuda``, as ``train-bc`` takes it)."""
-    torch.set_num_threads(cfg.torch_threads)
+    ``device``: where the learner sits (``auto``, ``cpu`` or ``cuda``, as ``train-bc`` takes it).
+    ``torch_threads``: the learner's threads in place of ``cfg.torch_threads``, for runs that
+    share the cores (``soup.learner_threads``); not part of the config, so a resume may
+    change it."""
+    torch.set_num_threads(torch_threads or cfg.torch_threads)
     learner_device = resolve_device(device)
     out = Path(out)
     with atomic.hold(out):
@@ -506,6 +510,7 @@ def finetune_run(
                 "iterations": int(model.iterations_trained),
                 "seconds": elapsed,
                 "decisions_per_s": (model.num_timesteps - start_decisions) / max(elapsed, 1e-9),
+                "torch_threads": torch.get_num_threads(),  # the learner's, as this session ran
                 "param_drift": drift,
             }
             atomic.write_json(out / "finetune.json", summary)

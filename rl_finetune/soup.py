@@ -7,8 +7,9 @@ seed; ``finetune_several(init, out, cfg)``
 
 - trains one whole run per seed into ``out/seed_<n>/`` (``ppo.finetune_run``: resumable,
   with its own ``ppo.zip``, TensorBoard, eval history and exports), each in a process of its
-  own (the spawn start method: its envs are processes again), as many at once as the cores
-  hold (``run_cores``), or, with the ``ray`` backend, in a Ray task of its own;
+  own (the spawn start method: its envs are processes again), all at once, their learners
+  sharing the cores (``learner_threads``), or, with the ``ray`` backend, in a Ray task of
+  its own;
 - then writes to ``out``: ``config.json`` (the config with all seeds); ``model.pt``, the
   mean of the weights of some or all of the runs' final ``model.pt`` (what ``evaluate
   --driver ppo:OUT`` reads), chosen by ``FinetuneConfig.soup``: "greedy" (the default),
@@ -28,7 +29,6 @@ import ctypes
 import hashlib
 import json
 import multiprocessing
-import multiprocessing.connection
 import os
 import signal
 import sys
@@ -65,10 +65,25 @@ def die_with_parent(parent: int) -> None:
 
 
 def _train_member(
-    init: str, out: str, cfg: FinetuneConfig, position: int, progress_bar: bool, parent: int, device: str
+    init: str,
+    out: str,
+    cfg: FinetuneConfig,
+    position: int,
+    progress_bar: bool,
+    parent: int,
+    device: str,
+    threads: int,
 ) -> None:
     die_with_parent(parent)
-    finetune_run(Path(init), Path(out), cfg, progress_bar=progress_bar, bar_position=position, device=device)
+    finetune_run(
+        Path(init),
+        Path(out),
+        cfg,
+        progress_bar=progress_bar,
+        bar_position=position,
+        device=device,
+        torch_threads=threads,
+    )
 
 
 def finetune_several(
@@ -131,51 +146,52 @@ def finetune_several(
 
 
 def run_cores(cfg: FinetuneConfig, available: int) -> int:
-    """The cores one run keeps busy, out of ``available``: its env processes step while its
-    learner waits, then the learner computes on ``torch_threads`` while they wait. More runs
-    than the cores hold only slow each other down: on 2 cores three runs of the ``quick``
-    pipeline at once made 12 to 16 decisions/s each, one alone 126 (docs/ppo.md)."""
+    """The CPUs a Ray task asks for to hold one run, out of ``available``: its env processes
+    step while its learner waits, then the learner computes on ``torch_threads`` while they
+    wait."""
     envs = cfg.n_envs if cfg.vec_env == "subproc" else 1  # "ray": the actors claim their own
     return max(1, min(available, max(envs, cfg.torch_threads)))
 
 
+def learner_threads(cfg: FinetuneConfig, available: int) -> int:
+    """The torch threads of each learner when all of ``cfg.seeds`` train at once on
+    ``available`` cores: at most ``cfg.torch_threads``, and no more in all than the cores.
+    Learners that ask for more threads than the cores hold spin against each other: on 2
+    cores three ``quick`` runs at 2 threads each took 460 s, at 1 thread 129 s, one after
+    another at 2 threads 174 s (docs/ppo.md)."""
+    return max(1, min(cfg.torch_threads, available // len(cfg.seeds)))
+
+
 def _train_locally(ckpt: Path, out: Path, cfg: FinetuneConfig, progress_bar: bool, device: str) -> None:
     context = multiprocessing.get_context("spawn")  # no forked torch threads or open pipes
-    cores = os.cpu_count() or 1
-    at_once = max(1, cores // run_cores(cfg, cores))
-    waiting = list(enumerate(cfg.seeds))
-    running: list[tuple[int, multiprocessing.process.BaseProcess]] = []
-    finished: list[tuple[int, int | None]] = []
+    threads = learner_threads(cfg, os.cpu_count() or 1)
+    runs = []
     try:
-        while waiting or running:
-            while waiting and len(running) < at_once:
-                position, seed = waiting.pop(0)
-                process = context.Process(
-                    target=_train_member,
-                    args=(
-                        str(ckpt),
-                        str(member_folder(out, seed)),
-                        cfg.member(seed),
-                        position,
-                        progress_bar,
-                        os.getpid(),
-                        device,
-                    ),
-                    name=f"finetune-seed-{seed}",
-                )
-                process.start()
-                running.append((seed, process))
-            multiprocessing.connection.wait([process.sentinel for _, process in running])
-            for done in [run for run in running if not run[1].is_alive()]:
-                done[1].join()
-                finished.append((done[0], done[1].exitcode))
-                running.remove(done)
+        for position, seed in enumerate(cfg.seeds):
+            process = context.Process(
+                target=_train_member,
+                args=(
+                    str(ckpt),
+                    str(member_folder(out, seed)),
+                    cfg.member(seed),
+                    position,
+                    progress_bar,
+                    os.getpid(),
+                    device,
+                    threads,
+                ),
+                name=f"finetune-seed-{seed}",
+            )
+            process.start()
+            runs.append((seed, process))
+        for _, process in runs:
+            process.join()
     finally:  # interrupted: stop the others too; each resumes from its last finished iteration
-        for _, alive in running:
-            if alive.is_alive():
-                alive.terminate()
-                alive.join()
-    _raise_for([seed for seed, code in finished if code != 0], out)
+        for _, process in runs:
+            if process.is_alive():
+                process.terminate()
+                process.join()
+    _raise_for([seed for seed, process in runs if process.exitcode != 0], out)
 
 
 def _train_member_task(init: str, out: str, cfg: FinetuneConfig, device: str) -> None:

@@ -16,7 +16,7 @@ from plantrl.rl_finetune import soup
 from plantrl.rl_finetune.finetune import finetune
 from plantrl.rl_finetune.finetune_config import FinetuneConfig
 from plantrl.rl_finetune.ppo import start_run_folder
-from plantrl.rl_finetune.soup import RunsFailed, greedy_soup, member_folder, run_cores
+from plantrl.rl_finetune.soup import RunsFailed, greedy_soup, learner_threads, member_folder, run_cores
 
 # three iterations per run: the first is the critic warm-up, the second moves the actor, the
 # third's learning rate has decayed to 0
@@ -118,7 +118,7 @@ def test_a_failed_run_is_named_and_writes_no_mean(tiny_plant_run: Path, tmp_path
     assert not (out / "model.pt").exists()
 
 
-def test_a_run_claims_the_cores_its_envs_or_its_learner_keep_busy() -> None:
+def test_a_ray_task_claims_the_cores_its_envs_or_its_learner_keep_busy() -> None:
     default = FinetuneConfig()  # 4 env processes, 2 learner threads
     assert run_cores(default, 2) == 2 and run_cores(default, 16) == 4
     assert run_cores(FinetuneConfig(n_envs=8), 16) == 8
@@ -126,16 +126,27 @@ def test_a_run_claims_the_cores_its_envs_or_its_learner_keep_busy() -> None:
     assert run_cores(FinetuneConfig(vec_env="dummy", torch_threads=3), 2) == 2
 
 
+def test_learners_trained_at_once_share_the_cores() -> None:
+    three = FinetuneConfig(seeds=(10, 11, 12))  # 2 learner threads each
+    assert learner_threads(three, 2) == 1  # never less than one
+    assert learner_threads(three, 6) == 2
+    assert learner_threads(three, 64) == 2  # never more than the config asks
+    assert learner_threads(FinetuneConfig(seeds=(0,), torch_threads=4), 3) == 3
+
+
 @pytest.mark.slow
-def test_on_one_core_the_runs_train_one_after_another(
+def test_runs_on_shared_cores_train_at_once_on_fewer_threads(
     tiny_plant_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setattr(soup.os, "cpu_count", lambda: 1)
+    monkeypatch.setattr(soup.os, "cpu_count", lambda: 2)
     out = tmp_path / "ppo"
-    finetune(tiny_plant_run, out, FinetuneConfig(**{**TWO_RUNS, "total_decisions": 32}), progress_bar=False)
-    # seed 1 wrote its folder only after seed 0 had exported its model
-    first_done = (member_folder(out, 0) / "model.pt").stat().st_mtime_ns
-    assert (member_folder(out, 1) / "config.json").stat().st_mtime_ns >= first_done
+    cfg = FinetuneConfig(**{**TWO_RUNS, "total_decisions": 32, "torch_threads": 2})
+    finetune(tiny_plant_run, out, cfg, progress_bar=False)
+    runs = [json.loads((member_folder(out, s) / "finetune.json").read_text()) for s in (0, 1)]
+    assert [run["torch_threads"] for run in runs] == [1, 1]
+    # each run's config is the one asked for, so the same command resumes on any machine
+    saved = json.loads((member_folder(out, 0) / "config.json").read_text())
+    assert saved["finetune"]["torch_threads"] == 2
     assert (out / "model.pt").exists()
 
 
