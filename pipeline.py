@@ -87,8 +87,8 @@ PIPELINE_PRESETS = {
         ppo_critic_warmup_iters=2,
         eval_routes=66,  # 6 per family
         probe_seeds=2,
-        # runs from one BC model end far apart on short/test (DS 65.4 to 70.0 from one BC of
-        # 66.5); the greedy soup picks on short/val, and two runs cost about 4 min here
+        # runs from one BC model end far apart (short/val DS 62.5 to 69.2 from one BC of 66.2);
+        # the greedy soup picks on short/val; the two more runs and the soup cost about 3 min
         ppo_seeds=(0, 1, 2),
     ),
     "cpu": PipelinePreset(
