@@ -110,7 +110,7 @@ def finetune_several(
         if backend == "ray":
             _train_on_ray(ckpt, out, cfg, device)
         else:
-            _train_locally(ckpt, out, cfg, progress_bar, device)
+            train_at_once(ckpt, out, cfg, learner_threads(cfg, os.cpu_count() or 1), progress_bar, device)
         train_seconds = time.perf_counter() - start
         members = {s: json.loads((member_folder(out, s) / "finetune.json").read_text()) for s in cfg.seeds}
         soup_start = time.perf_counter()
@@ -162,9 +162,13 @@ def learner_threads(cfg: FinetuneConfig, available: int) -> int:
     return max(1, min(cfg.torch_threads, available // len(cfg.seeds)))
 
 
-def _train_locally(ckpt: Path, out: Path, cfg: FinetuneConfig, progress_bar: bool, device: str) -> None:
+def train_at_once(
+    ckpt: Path, out: Path, cfg: FinetuneConfig, threads: int, progress_bar: bool = True, device: str = "cpu"
+) -> None:
+    """Train (or resume) the run of every seed of ``cfg.seeds`` into ``out/seed_<n>/``, all at
+    once, each in a process of its own with a learner on ``threads`` torch threads; raises
+    ``RunsFailed`` naming the runs that failed once all have ended."""
     context = multiprocessing.get_context("spawn")  # no forked torch threads or open pipes
-    threads = learner_threads(cfg, os.cpu_count() or 1)
     runs = []
     try:
         for position, seed in enumerate(cfg.seeds):
@@ -194,8 +198,8 @@ def _train_locally(ckpt: Path, out: Path, cfg: FinetuneConfig, progress_bar: boo
     _raise_for([seed for seed, process in runs if process.exitcode != 0], out)
 
 
-def _train_member_task(init: str, out: str, cfg: FinetuneConfig, device: str) -> None:
-    finetune_run(Path(init), Path(out), cfg, progress_bar=False, device=device)
+def _train_member_task(init: str, out: str, cfg: FinetuneConfig, device: str, threads: int) -> None:
+    finetune_run(Path(init), Path(out), cfg, progress_bar=False, device=device, torch_threads=threads)
 
 
 def _train_on_ray(ckpt: Path, out: Path, cfg: FinetuneConfig, device: str) -> None:
@@ -203,9 +207,11 @@ def _train_on_ray(ckpt: Path, out: Path, cfg: FinetuneConfig, device: str) -> No
     # a run's CPUs as on one machine, as far as the cluster has them; a task whose worker
     # dies runs again and resumes from the run folder
     cpus = run_cores(cfg, int(ray.cluster_resources().get("CPU", 1)))
+    # a learner on more threads than its task claimed would spin against the tasks beside it
+    threads = min(cfg.torch_threads, cpus)
     task = ray.remote(num_cpus=cpus, max_retries=3)(_train_member_task)
     refs = {
-        seed: task.remote(str(ckpt), str(member_folder(out, seed)), cfg.member(seed), device)
+        seed: task.remote(str(ckpt), str(member_folder(out, seed)), cfg.member(seed), device, threads)
         for seed in cfg.seeds
     }
     failed = []

@@ -135,6 +135,19 @@ def test_learners_trained_at_once_share_the_cores() -> None:
 
 
 @pytest.mark.slow
+def test_a_ray_task_learns_on_no_more_threads_than_it_claimed(
+    tiny_plant_run: Path, tmp_path: Path, ray_address: str
+) -> None:
+    # the session's Ray instance holds 2 CPUs, so each task claims 2 and its learner must not
+    # take the 3 threads the config asks for
+    out = tmp_path / "ppo"
+    cfg = FinetuneConfig(**{**TWO_RUNS, "total_decisions": 32, "torch_threads": 3})
+    finetune(tiny_plant_run, out, cfg, progress_bar=False, backend="ray")
+    runs = [json.loads((member_folder(out, s) / "finetune.json").read_text()) for s in (0, 1)]
+    assert [run["torch_threads"] for run in runs] == [2, 2]
+
+
+@pytest.mark.slow
 def test_runs_on_shared_cores_train_at_once_on_fewer_threads(
     tiny_plant_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
