@@ -11,7 +11,6 @@ time gives the time of one run; three runs one after another take three times th
 from __future__ import annotations
 
 import dataclasses
-import json
 import tempfile
 import time
 from pathlib import Path
@@ -19,7 +18,7 @@ from typing import Any
 
 from plantrl.rl_finetune.finetune_config import FinetuneConfig
 from plantrl.rl_finetune.ppo import start_run_folder
-from plantrl.rl_finetune.soup import member_folder, train_at_once
+from plantrl.rl_finetune.soup import member_summaries, train_at_once
 
 
 def run(init: Path, cfg: FinetuneConfig, threads: int) -> dict[str, Any]:
@@ -35,7 +34,7 @@ def run(init: Path, cfg: FinetuneConfig, threads: int) -> dict[str, Any]:
         start = time.perf_counter()
         train_at_once(ckpt, out, cfg, threads, progress_bar=False)
         wall = time.perf_counter() - start
-        members = {s: json.loads((member_folder(out, s) / "finetune.json").read_text()) for s in cfg.seeds}
+        members = member_summaries(out, cfg.seeds)
     return {
         "init": str(init),
         "runs": len(cfg.seeds),

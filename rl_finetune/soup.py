@@ -53,6 +53,11 @@ def member_folder(out: Path, seed: int) -> Path:
     return Path(out) / f"seed_{seed}"
 
 
+def member_summaries(out: Path, seeds: tuple[int, ...]) -> dict[int, dict[str, Any]]:
+    """Each finished run's ``finetune.json`` in ``out``, by seed."""
+    return {s: json.loads((member_folder(out, s) / "finetune.json").read_text()) for s in seeds}
+
+
 def die_with_parent(parent: int) -> None:
     """Asks Linux to send this process SIGTERM when its parent dies, however the parent dies:
     a ``finetune`` killed by a signal runs no clean-up, and its runs would train on as
@@ -112,7 +117,7 @@ def finetune_several(
         else:
             train_at_once(ckpt, out, cfg, learner_threads(cfg, os.cpu_count() or 1), progress_bar, device)
         train_seconds = time.perf_counter() - start
-        members = {s: json.loads((member_folder(out, s) / "finetune.json").read_text()) for s in cfg.seeds}
+        members = member_summaries(out, cfg.seeds)
         soup_start = time.perf_counter()
         if cfg.soup == "greedy":
             soup = greedy_soup(out, cfg, backend)
