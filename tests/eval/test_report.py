@@ -92,3 +92,38 @@ def test_two_folders_of_one_name_and_suite_are_refused(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match=r"two short/test evaluation folders are named 'bc'"):
         write_report([a, b], None, tmp_path / "report.md")
     assert not (tmp_path / "report.md").exists()
+
+
+def _with_crashes(d: Path, per_km: float, post_crash_m: float) -> Path:
+    summary = json.loads((d / "summary.json").read_text())
+    summary["collisions_per_km"] = {"vehicle": per_km, "pedestrian": 0.0, "static": 0.0, "all": per_km}
+    summary["post_crash_m"] = post_crash_m
+    (d / "summary.json").write_text(json.dumps(summary))
+    return d
+
+
+def test_models_of_several_il_seeds_are_each_paired_with_the_il_of_their_own_seed(tmp_path: Path) -> None:
+    dirs = [
+        _with_crashes(_eval_dir(tmp_path, "bc-s0", "short", [50.0, 60.0]), 1.0, 100.0),
+        _with_crashes(_eval_dir(tmp_path, "ppo-s0", "short", [54.0, 64.0]), 0.5, 5.0),
+        _with_crashes(_eval_dir(tmp_path, "ppo-nomap-s0", "short", [53.0, 63.0]), 0.5, 90.0),
+        _with_crashes(_eval_dir(tmp_path, "bc-s1", "short", [80.0, 90.0]), 2.0, 40.0),
+        _with_crashes(_eval_dir(tmp_path, "ppo-s1", "short", [78.0, 88.0]), 0.5, 0.0),
+    ]
+    text = write_report(dirs, None, tmp_path / "report.md").read_text()
+    table = text.split("Each RL model against")[1].split("DS per family")[0]
+    rows = {tuple(c.strip() for c in r.split("|")[1:3]): r for r in table.splitlines() if r.startswith("| ")}
+    # paired with its own seed's IL, not with the suite's baseline (bc-s0)
+    assert "| -2.0 [-2.0, -2.0] (2 routes) |" in rows[("1", "ppo-s1")]
+    assert "| +4.0 [+4.0, +4.0] (2 routes) |" in rows[("0", "ppo-s0")]
+    assert "| 50 % | 5.0 | 5 % |" in rows[("0", "ppo-s0")]
+    assert "| 25 % | 0.0 | 0 % |" in rows[("1", "ppo-s1")]
+    assert "| 50 % | 90.0 | 90 % |" in rows[("0", "ppo-nomap-s0")]
+    # the means over seeds: (4 - 2) / 2 DS, (50 % + 25 %) / 2 collisions, (5 % + 0 %) / 2 post-crash
+    assert rows[("mean of 2", "ppo")].endswith("| +1.0 | +0.0 | | 38 % | | 2 % |")
+    assert rows[("mean of 1", "ppo-nomap")].endswith("| +3.0 | +0.0 | | 50 % | | 90 % |")
+
+
+def test_folders_not_named_by_seed_get_no_seed_table(tmp_path: Path) -> None:
+    dirs = [_eval_dir(tmp_path, name, "short", [50.0, 60.0]) for name in ("bc", "ppo", "ppo-s0")]
+    assert "Each RL model against" not in write_report(dirs, None, tmp_path / "report.md").read_text()
