@@ -10,7 +10,7 @@
 #
 # Each step is skipped when its result exists, so a killed run resumes where it stopped
 # (collection, DAgger and fine-tuning also resume inside). Several hours on 2 cores: one
-# DAgger about 55 min, one fine-tuning about 75 min, one evaluation about 3.5 min.
+# DAgger about 55 min, one fine-tuning about 75 min, one evaluation about 2 min.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if ! command -v plantrl > /dev/null; then . .venv/bin/activate; fi
