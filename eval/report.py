@@ -20,7 +20,9 @@ from __future__ import annotations
 import json
 import os
 import re
+from collections.abc import Callable
 from pathlib import Path
+from statistics import fmean
 from typing import Any
 
 from plantrl import atomic
@@ -113,7 +115,7 @@ def suite_section(group: dict[Path, dict[str, Any]], baseline: str | None) -> li
             _fmt(s["per_family"][f]["ds"], 1) if f in s["per_family"] else "-" for s in summaries.values()
         ]
         lines.append(f"| {f} | " + " | ".join(cells) + " |")
-    lines += seeds_table(summaries, route_ds)
+    lines += seeds_table(summaries, ds_of)
     lines += _line_table(summaries, families)
     lines += ["", "### Per family", ""]
     for f in families:
@@ -130,7 +132,9 @@ def suite_section(group: dict[Path, dict[str, Any]], baseline: str | None) -> li
 SEEDED_NAME = re.compile(r"^(bc|ppo|ppo-nomap)-s(\d+)$")
 
 
-def seeds_table(summaries: dict[str, dict[str, Any]], route_rows: dict[str, dict[Any, Any]]) -> list[str]:
+def seeds_table(
+    summaries: dict[str, dict[str, Any]], ds_of: Callable[[str], dict[tuple[str, int], float]]
+) -> list[str]:
     """Where the folders are named per IL seed (``bc-sK``, ``ppo-sK``, ``ppo-nomap-sK``), each
     RL model against the IL of its own seed: DS with its paired interval, RC, collisions per km
     and post-crash driving as shares of the IL's; then the mean over seeds of each. Nothing
@@ -158,45 +162,34 @@ def seeds_table(summaries: dict[str, dict[str, Any]], route_rows: dict[str, dict
     gathered: dict[str, list[tuple[float, float, float | None, float | None]]] = {}
     for seed, roles in pairs:
         il = summaries[roles["bc"]]
-        il_ds = {k: float(r["ds"]) for k, r in route_rows[roles["bc"]].items()}
-        il_coll, il_post = _per_km(il), il["post_crash_m"]
+        il_ds, il_coll, il_post = ds_of(roles["bc"]), il["collisions_per_km"]["all"], il["post_crash_m"]
         lines.append(f"| {seed} | {roles['bc']} | {il['ds']:.1f} | | | {il_coll:.3f} | | {il_post:.1f} | |")
         for role in ("ppo", "ppo-nomap"):
             if role not in roles:
                 continue
             rl = summaries[roles[role]]
-            rl_ds = {k: float(r["ds"]) for k, r in route_rows[roles[role]].items()}
-            rl_coll, rl_post = _per_km(rl), rl["post_crash_m"]
+            rl_coll, rl_post = rl["collisions_per_km"]["all"], rl["post_crash_m"]
             coll_share = rl_coll / il_coll if il_coll > 0 else None
             post_share = rl_post / il_post if il_post > 0 else None
             gathered.setdefault(role, []).append(
                 (rl["ds"] - il["ds"], rl["rc"] - il["rc"], coll_share, post_share)
             )
             lines.append(
-                f"| {seed} | {roles[role]} | {rl['ds']:.1f} | {_paired(rl_ds, il_ds)} | "
+                f"| {seed} | {roles[role]} | {rl['ds']:.1f} | {_paired(ds_of(roles[role]), il_ds)} | "
                 f"{rl['rc'] - il['rc']:+.1f} | {rl_coll:.3f} | {_pct(coll_share)} | {rl_post:.1f} | "
                 f"{_pct(post_share)} |"
             )
     for role, rows in gathered.items():
         ds, rc, coll, post = ([v for v in column if v is not None] for column in zip(*rows, strict=True))
         lines.append(
-            f"| mean of {len(rows)} | {role} | | {_mean(ds):+.1f} | {_mean(rc):+.1f} | | "
-            f"{_pct(_mean(coll) if coll else None)} | | {_pct(_mean(post) if post else None)} |"
+            f"| mean of {len(rows)} | {role} | | {fmean(ds):+.1f} | {fmean(rc):+.1f} | | "
+            f"{_pct(fmean(coll) if coll else None)} | | {_pct(fmean(post) if post else None)} |"
         )
     return lines
 
 
-def _per_km(summary: dict[str, Any]) -> float:
-    c = summary["collisions_per_km"]
-    return float(c["all"]) if "all" in c else float(c["vehicle"] + c["pedestrian"] + c["static"])
-
-
 def _pct(share: float | None) -> str:
     return "-" if share is None else f"{100 * share:.0f} %"
-
-
-def _mean(values: list[float]) -> float:
-    return sum(values) / len(values)
 
 
 def _line_table(summaries: dict[str, dict[str, Any]], families: list[str]) -> list[str]:
