@@ -59,6 +59,11 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seeds", type=int, default=None, help="the first N probe seeds (default all)")
     p.add_argument("--suite", default="short", help="whose probe seeds: a packaged suite or a suite file")
     p.add_argument("--workers", type=int, default=2, help="worker processes, one (driver, seed) each")
+    p.add_argument(
+        "--rerun",
+        action="store_true",
+        help="run every probe again (by default one whose probe.json has these drivers and seeds is kept)",
+    )
     add_backend(p, "where the (driver, seed) jobs run")
     p.set_defaults(fn=cmd_probe)
 
@@ -114,6 +119,7 @@ def cmd_probe(args: argparse.Namespace) -> int:
         suite=args.suite,
         workers=args.workers,
         backend=args.backend,
+        rerun=args.rerun,
     )
     print(f"wrote {args.out}/<probe>/rows.csv, plot.png, probe.json, frames/")
     return 0

@@ -1006,7 +1006,7 @@ def _probe_job(job: tuple[str, str, int, int]) -> tuple[str, int, list[dict[str,
     rows = PROBES[name].run(make_driver(spec), [seed])
     for r in _frame_picks(rows, frames):
         if r.get("_frame"):
-            r["_png"] = frame_png(r["_frame"], f"{_short(spec)} | {r['variant']}")
+            r["_png"] = frame_png(r["_frame"], f"{short_name(spec)} | {r['variant']}")
     for r in rows:
         r.pop("_frame", None)
     return spec, seed, rows
@@ -1023,7 +1023,8 @@ def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
     atomic.write_text(path, buf.getvalue())
 
 
-def _short(spec: str) -> str:
+def short_name(spec: str) -> str:
+    """A driver spec with its run's folder name only: ``bc:some/run/il-s0`` reads ``bc:il-s0``."""
     return spec if ":" not in spec else spec.split(":")[0] + ":" + Path(spec.split(":", 1)[1]).name
 
 
@@ -1050,7 +1051,7 @@ def _plot(probe: Probe, rows: list[dict[str, Any]], drivers: list[str], path: Pa
         if probe.x == "variant":
             ax.set_xticks(range(len(variants)))
             ax.set_xticklabels(variants, rotation=30, ha="right", fontsize=7)
-        ax.set_title(_short(spec), fontsize=9)
+        ax.set_title(short_name(spec), fontsize=9)
         ax.set_xlabel(probe.x)
         ax.grid(alpha=0.3)
     axes[0][0].set_ylabel(probe.y)
@@ -1100,10 +1101,26 @@ def _write_frames(folder: Path, spec: str, rows: list[dict[str, Any]], count: in
         return
     folder.mkdir(parents=True, exist_ok=True)
     for r in picks:
-        label = f"{_short(spec)}_{r['variant']}_{r.get('distance_m', '')}"
-        png = r["_png"] if r.get("_png") else frame_png(r["_frame"], f"{_short(spec)} | {r['variant']}")
+        label = f"{short_name(spec)}_{r['variant']}_{r.get('distance_m', '')}"
+        png = r["_png"] if r.get("_png") else frame_png(r["_frame"], f"{short_name(spec)} | {r['variant']}")
         name = "".join(ch if ch.isalnum() else "_" for ch in label)
         atomic.write_bytes(folder / f"{name}.png", png)
+
+
+def finished_probe(
+    name: str, driver_specs: list[str], out: Path, seeds: int | None = None, suite: str = "short"
+) -> dict | None:
+    """``out/<name>/probe.json`` where it holds exactly these drivers (in this order) on these
+    seeds, else None. The file is written last and atomically, so one that exists is whole."""
+    path = Path(out) / name / "probe.json"
+    if not path.exists():
+        return None
+    try:
+        result = json.loads(path.read_text())
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{path}: not valid JSON ({e}); delete the folder to run the probe again") from e
+    same_drivers = list(result.get("headline", {})) == list(driver_specs)
+    return result if same_drivers and result.get("seeds") == probe_seeds(seeds, suite) else None
 
 
 def run_probes(
@@ -1114,9 +1131,18 @@ def run_probes(
     suite: str = "short",
     workers: int = 1,
     backend: str | None = None,
+    rerun: bool = False,
 ) -> dict:
+    """Each named probe in turn. A probe whose ``probe.json`` already holds the same drivers
+    and seeds is kept (unless ``rerun``), so a killed run of several probes resumes at the
+    first probe it had not finished."""
     results = {}
     for name in names:
+        kept = None if rerun else finished_probe(name, driver_specs, out, seeds, suite)
+        if kept is not None:
+            results[name] = kept
+            print(f"probe {name}: kept {Path(out) / name / 'probe.json'} (same drivers and seeds)")
+            continue
         results[name] = run_probe(
             name, driver_specs, out, seeds, suite=suite, workers=workers, backend=backend
         )

@@ -28,7 +28,7 @@ from typing import Any
 from plantrl import atomic
 from plantrl.eval.closed_loop import read_routes
 from plantrl.eval.metrics import paired_bootstrap
-from plantrl.eval.probes import PROBES, judge, reading_of
+from plantrl.eval.probes import PROBES, judge, reading_of, short_name
 
 REFERENCE = ("expert", "lane-follower")
 
@@ -226,15 +226,41 @@ def _driver_role(spec: str) -> str:
 
 
 def verdict(probe: dict[str, Any]) -> str:
-    """A sentence per insight from the readings (IL = the last ``bc:`` driver, RL = the last
-    ``ppo:``, reference = ``expert``), judged by the probe's rule (``eval/probes.py``)."""
-    spec = PROBES[probe["probe"]]
-    by_role = {_driver_role(k): k for k in probe["headline"]}
-    il, rl, expert = (
-        reading_of(probe, by_role[r]) if r in by_role else None for r in ("bc", "ppo", "expert")
-    )
-    if il is None:
+    """A sentence per insight from the readings, judged by the probe's rule
+    (``eval/probes.py``) against the ``expert``. With several IL drivers (IL seeds) the k-th
+    ``bc:`` driver is paired with the k-th ``ppo:`` and ``ppo-nomap:`` driver, as
+    ``plantrl probe`` lists them seed by seed, and each pair gets its own sentence."""
+    specs: dict[str, list[str]] = {}
+    for spec in probe["headline"]:
+        specs.setdefault(_driver_role(spec), []).append(spec)
+    ils = specs.get("bc", [])
+    if not ils:
         return "no IL result"
+    expert = reading_of(probe, "expert")
+
+    def kth(role: str, k: int) -> dict[str, Any] | None:
+        found = specs.get(role, [])
+        return reading_of(probe, found[k]) if k < len(found) else None
+
+    pairs = []
+    for k, il_spec in enumerate(ils):
+        il = reading_of(probe, il_spec)
+        assert il is not None  # il_spec is a key of the headline
+        pairs.append(_pair_verdict(probe, il, kth("ppo", k), kth("ppo-nomap", k), expert))
+    if len(pairs) == 1:
+        return pairs[0]
+    return " ".join(f"*{short_name(il)}*: {said}" for il, said in zip(ils, pairs, strict=True))
+
+
+def _pair_verdict(
+    probe: dict[str, Any],
+    il: dict[str, Any],
+    rl: dict[str, Any] | None,
+    nomap: dict[str, Any] | None,
+    expert: dict[str, Any] | None,
+) -> str:
+    """The sentence for one IL reading, its RL reading and that model at identity."""
+    spec = PROBES[probe["probe"]]
     numbers = f"IL: {_fmt(il['headline'])}, expert: {_fmt(expert['headline'] if expert else None)}"
     if rl is not None:
         numbers += f", RL: {_fmt(rl['headline'])}"
@@ -257,7 +283,6 @@ def verdict(probe: dict[str, Any]) -> str:
         if change is None:  # one of the two is inconclusive
             change = f"The RL policy {_shows(rl_state, rl_why)}."
         parts.append(change)
-    nomap = reading_of(probe, by_role["ppo-nomap"]) if "ppo-nomap" in by_role else None
     if nomap is not None:
         says = _shows(*judge(spec, nomap, expert))
         parts.append(f"With its crash map at identity ({_fmt(nomap['headline'])}) the RL policy {says}.")

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from plantrl.eval import probes
 from plantrl.eval.probes import PROBES, box_gap, path_y_at, run_probe
 from plantrl.eval.report import probe_overview, probes_section, verdict
 
@@ -124,3 +125,56 @@ def test_the_overview_marks_open_probes_and_rl_closer_to_the_reference() -> None
     # the expert drives on after a crash: the reference is the rule's target, 0 m, and RL's
     # 100 m is farther from it than IL's 90 m
     assert cells[1][2] == "0.00 (target)" and cells[1][-3:] == ["yes", "no", "-"]
+
+
+def test_run_probes_keeps_a_finished_probe_of_the_same_drivers_and_seeds(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    ran: list[tuple[str, list[str]]] = []
+
+    def fake_run_probe(name: str, specs: list[str], out: Path, seeds: int | None, **kw: object) -> dict:
+        ran.append((name, specs))
+        return {"headline": dict.fromkeys(specs, 1.0)}
+
+    monkeypatch.setattr(probes, "run_probe", fake_run_probe)
+    folder = tmp_path / "fence"
+    folder.mkdir()
+    written = {"probe": "fence", "seeds": probes.probe_seeds(1), "headline": {"expert": 0.0}}
+    (folder / "probe.json").write_text(json.dumps(written))
+
+    results = probes.run_probes(["fence", "clearance"], ["expert"], tmp_path, seeds=1)
+    assert results["fence"] == written, "the finished probe is read back, not run"
+    assert ran == [("clearance", ["expert"])]
+
+    probes.run_probes(["fence"], ["expert"], tmp_path, seeds=2)  # other seeds
+    probes.run_probes(["fence"], ["expert", "lane-follower"], tmp_path, seeds=1)  # other drivers
+    probes.run_probes(["fence"], ["expert"], tmp_path, seeds=1, rerun=True)
+    assert [name for name, _ in ran] == ["clearance", "fence", "fence", "fence"]
+
+    (folder / "probe.json").write_text("{not json")
+    with pytest.raises(ValueError, match="fence/probe.json"):
+        probes.run_probes(["fence"], ["expert"], tmp_path, seeds=1)
+
+
+def test_with_several_il_seeds_each_is_judged_beside_its_own_rl_model() -> None:
+    details = {"crashed_share": 1.0, "speed_3s_after": 5.0, "min_speed_without_crash": 0.0}
+    headline = {
+        "expert": 0.4,
+        "bc:runs/il-s0": 30.0,
+        "ppo:runs/rl-s0": 1.0,
+        "ppo-nomap:runs/rl-s0": 30.0,
+        "bc:runs/il-s1": 1.0,
+        "ppo:runs/rl-s1": 1.0,
+        "ppo-nomap:runs/rl-s1": 1.0,
+    }
+    probe = {
+        "probe": "post_crash",
+        "unit": "m",
+        "headline": headline,
+        "details": dict.fromkeys(headline, details),
+    }
+    text = verdict(probe)
+    first, second = text.split("*bc:il-s1*: ")
+    assert first.startswith("*bc:il-s0*: IL: 30.00")
+    assert "Reproduces" in first and "Fine-tuning removed it" in first and "at identity (30.00)" in first
+    assert "Does not reproduce" in second and "Fine-tuning kept it absent" in second
