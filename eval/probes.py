@@ -1035,8 +1035,16 @@ def _plot(probe: Probe, rows: list[dict[str, Any]], drivers: list[str], path: Pa
     import matplotlib.pyplot as plt
 
     variants = sorted({r["variant"] for r in rows}, key=[r["variant"] for r in rows].index)
-    fig, axes = plt.subplots(1, len(drivers), figsize=(4.2 * len(drivers), 3.4), sharey=True, squeeze=False)
-    for ax, spec in zip(axes[0], drivers, strict=True):
+    # at most four panels a row, so that a report of three IL seeds stays readable
+    cols = min(len(drivers), 4)
+    grid_rows = math.ceil(len(drivers) / cols)
+    fig, axes = plt.subplots(
+        grid_rows, cols, figsize=(4.2 * cols, 3.4 * grid_rows), sharey=True, squeeze=False
+    )
+    panels = list(axes.flat)
+    for ax in panels[len(drivers) :]:
+        ax.set_visible(False)
+    for ax, spec in zip(panels, drivers, strict=False):
         mine = [r for r in rows if r["driver"] == spec]
         for v in variants:
             pts = sorted(
@@ -1051,10 +1059,13 @@ def _plot(probe: Probe, rows: list[dict[str, Any]], drivers: list[str], path: Pa
         if probe.x == "variant":
             ax.set_xticks(range(len(variants)))
             ax.set_xticklabels(variants, rotation=30, ha="right", fontsize=7)
+        elif probe.x == "seed":
+            ax.ticklabel_format(axis="x", useOffset=False, style="plain")
         ax.set_title(short_name(spec), fontsize=9)
         ax.set_xlabel(probe.x)
         ax.grid(alpha=0.3)
-    axes[0][0].set_ylabel(probe.y)
+    for row in axes:
+        row[0].set_ylabel(probe.y)
     if len(variants) > 1 and probe.x != "variant":
         axes[0][-1].legend(fontsize=7)
     fig.suptitle(f"insight {probe.insight}: {probe.name}", fontsize=10)
