@@ -229,7 +229,8 @@ def verdict(probe: dict[str, Any]) -> str:
     """A sentence per insight from the readings, judged by the probe's rule
     (``eval/probes.py``) against the ``expert``. With several IL drivers (IL seeds) the k-th
     ``bc:`` driver is paired with the k-th ``ppo:`` and ``ppo-nomap:`` driver, as
-    ``plantrl probe`` lists them seed by seed, and each pair gets its own sentence."""
+    ``plantrl probe`` lists them seed by seed, and each pair gets its own sentence (a markdown
+    list after a blank line)."""
     specs: dict[str, list[str]] = {}
     for spec in probe["headline"]:
         specs.setdefault(_driver_role(spec), []).append(spec)
@@ -249,7 +250,9 @@ def verdict(probe: dict[str, Any]) -> str:
         pairs.append(_pair_verdict(probe, il, kth("ppo", k), kth("ppo-nomap", k), expert))
     if len(pairs) == 1:
         return pairs[0]
-    return " ".join(f"*{short_name(il)}*: {said}" for il, said in zip(ils, pairs, strict=True))
+    return "\n".join(
+        ["", ""] + [f"- *{short_name(il)}*: {said}" for il, said in zip(ils, pairs, strict=True)]
+    )
 
 
 def _pair_verdict(

@@ -174,7 +174,7 @@ def test_with_several_il_seeds_each_is_judged_beside_its_own_rl_model() -> None:
         "details": dict.fromkeys(headline, details),
     }
     text = verdict(probe)
-    first, second = text.split("*bc:il-s1*: ")
-    assert first.startswith("*bc:il-s0*: IL: 30.00")
+    first, second = text.split("\n- *bc:il-s1*: ")
+    assert first.startswith("\n\n- *bc:il-s0*: IL: 30.00")
     assert "Reproduces" in first and "Fine-tuning removed it" in first and "at identity (30.00)" in first
     assert "Does not reproduce" in second and "Fine-tuning kept it absent" in second
