@@ -225,15 +225,21 @@ def _driver_role(spec: str) -> str:
     return spec.split(":")[0] if ":" in spec else spec
 
 
+def _specs_by_role(headline: dict[str, Any]) -> dict[str, list[str]]:
+    """A probe's driver specs grouped by role (``bc``, ``ppo``, ...), in the order named."""
+    specs: dict[str, list[str]] = {}
+    for spec in headline:
+        specs.setdefault(_driver_role(spec), []).append(spec)
+    return specs
+
+
 def verdict(probe: dict[str, Any]) -> str:
     """A sentence per insight from the readings, judged by the probe's rule
     (``eval/probes.py``) against the ``expert``. With several IL drivers (IL seeds) the k-th
     ``bc:`` driver is paired with the k-th ``ppo:`` and ``ppo-nomap:`` driver, as
     ``plantrl probe`` lists them seed by seed, and each pair gets its own sentence (a markdown
     list after a blank line)."""
-    specs: dict[str, list[str]] = {}
-    for spec in probe["headline"]:
-        specs.setdefault(_driver_role(spec), []).append(spec)
+    specs = _specs_by_role(probe["headline"])
     ils = specs.get("bc", [])
     if not ils:
         return "no IL result"
@@ -319,10 +325,11 @@ def probe_overview(results: dict[str, dict[str, Any]]) -> list[str]:
     for name, probe in results.items():
         target = PROBES[name].rule.target
         reference = target if target is not None else probe["headline"].get("expert")
-        by_role: dict[str, list[float]] = {}
-        for spec, value in probe["headline"].items():
-            if value is not None:
-                by_role.setdefault(_driver_role(spec), []).append(float(value))
+        headline = probe["headline"]
+        by_role = {
+            role: [float(headline[s]) for s in specs if headline[s] is not None]
+            for role, specs in _specs_by_role(headline).items()
+        }
         cells = []
         for role, _ in OVERVIEW_ROLES:
             v = by_role.get(role, [])
