@@ -4,12 +4,14 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 from pathlib import Path
 
 from plantrl.cli.args import add_backend, add_device, int_list
 from plantrl.rl_finetune.finetune import finetune
 from plantrl.rl_finetune.finetune_config import FinetuneConfig
+from plantrl.rl_finetune.rewards import RewardConfig
 from plantrl.rl_finetune.soup import RunsFailed
 from plantrl.settings import override
 
@@ -43,7 +45,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
 
 def finetune_config(settings: list[str], decisions: int | None, seeds: str | None) -> FinetuneConfig:
     """The defaults with the command line's changes. Two short spellings stay accepted:
-    ``reward.TERM=W`` for ``reward.weights.TERM=W``, and ``seed=N`` for ``seeds=[N]``."""
+    ``reward.TERM=W`` for ``reward.weights.TERM=W`` (``RewardConfig``'s own fields, such as
+    ``reward.margin_m``, keep their name), and ``seed=N`` for ``seeds=[N]``."""
     items = [_long_spelling(s) for s in settings]
     if decisions is not None:
         items.append(f"total_decisions={decisions}")
@@ -53,9 +56,10 @@ def finetune_config(settings: list[str], decisions: int | None, seeds: str | Non
 
 
 def _long_spelling(item: str) -> str:
-    if item.startswith("reward.") and not item.startswith("reward.weights."):
-        return "reward.weights." + item.removeprefix("reward.")
     key, sep, value = item.partition("=")
+    own_field = key.removeprefix("reward.") in {f.name for f in dataclasses.fields(RewardConfig)}
+    if key.startswith("reward.") and not key.startswith("reward.weights.") and not own_field:
+        return "reward.weights." + item.removeprefix("reward.")
     return f"seeds=[{value}]" if key == "seed" and sep else item
 
 

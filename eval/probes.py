@@ -31,7 +31,7 @@ import numpy as np
 
 from plantrl import atomic
 from plantrl.envs.env import PlanTDrivingEnv
-from plantrl.envs.geometry import to_world
+from plantrl.envs.geometry import box_gap, point_box_distance, to_world
 from plantrl.envs.observation import observe
 from plantrl.envs.perturb import (
     CRASH_MIN_SPEED,
@@ -66,33 +66,6 @@ def probe_seeds(n: int | None = None, suite: str = "short") -> list[int]:
 
 
 # ---------------------------------------------------------------------------- geometry
-def box_corners(centre: np.ndarray, yaw: float, length: float, width: float) -> np.ndarray:
-    c, s = math.cos(yaw), math.sin(yaw)
-    local = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]]) * [length / 2, width / 2]
-    return centre + local @ np.array([[c, s], [-s, c]])
-
-
-def point_box_distance(points: np.ndarray, centre: np.ndarray, yaw: float, length: float, width: float):
-    """Distance of each point to an oriented box (0 inside)."""
-    c, s = math.cos(yaw), math.sin(yaw)
-    d = points - centre
-    local = np.stack([d[:, 0] * c + d[:, 1] * s, -d[:, 0] * s + d[:, 1] * c], axis=1)
-    out = np.maximum(np.abs(local) - [length / 2, width / 2], 0.0)
-    return np.linalg.norm(out, axis=1)
-
-
-def box_gap(a: tuple, b: tuple, samples: int = 12) -> float:
-    """Approximate gap between two oriented boxes ``(centre, yaw, length, width)``: the
-    smaller of each box's sampled perimeter to the other box (exact to the sample spacing)."""
-
-    def perimeter(box: tuple) -> np.ndarray:
-        corners = box_corners(*box)
-        t = np.linspace(0, 1, samples, endpoint=False)[:, None]
-        return np.concatenate([corners[k] + t * (corners[(k + 1) % 4] - corners[k]) for k in range(4)])
-
-    return float(min(point_box_distance(perimeter(a), *b).min(), point_box_distance(perimeter(b), *a).min()))
-
-
 def path_y_at(path: np.ndarray, x: float) -> float:
     """Lateral offset of a path (ego frame) where it reaches ``x`` (its end if it does not)."""
     if x >= path[-1, 0]:

@@ -38,6 +38,7 @@ moves nothing the actor reads.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import time
@@ -395,7 +396,8 @@ def make_vec_env(cfg: FinetuneConfig) -> VecEnv:
 def start_run_folder(init: Path, out: Path, cfg: FinetuneConfig) -> Path:
     """Checks ``init`` and a config already in ``out``, writes ``out/config.json``; returns
     the resolved checkpoint. A resumed run may be given a longer budget; anything else must
-    match (a config.json written before ``seeds`` existed reads as its one seed); the soup of
+    match (a config.json written before ``seeds`` existed reads as its one seed, one without a
+    field added since as that field's default); the soup of
     several runs may change too (``soup.py`` remakes ``model.pt`` from the same runs)."""
     out.mkdir(parents=True, exist_ok=True)
     ckpt = checkpoint.resolve(init)
@@ -409,8 +411,10 @@ def start_run_folder(init: Path, out: Path, cfg: FinetuneConfig) -> Path:
     if config_path.exists():
         saved = json.loads(config_path.read_text())
         saved_cfg, mine = dict(saved.get("finetune", {})), dict(resolved["finetune"])
-        if "seed" in saved_cfg:
-            saved_cfg["seeds"] = [saved_cfg.pop("seed")]
+        # read back as today's config, fields added since at their defaults; one this code
+        # cannot read stays as it is, differs, and the check below says so
+        with contextlib.suppress(ValueError, TypeError):
+            saved_cfg = json.loads(json.dumps(FinetuneConfig.from_dict(saved_cfg).to_dict()))
         for d in (saved_cfg, mine):  # what may change on a resume: more decisions, another soup
             d.pop("total_decisions", None)
             d.pop("soup", None)

@@ -24,21 +24,33 @@ weight x raw. Terms (raw value):
   score by the same factor as a red light's (0.7);
 - ``off_route``: metres driven off the route this decision;
 - ``comfort`` (off by default): change of the plan's target speed since the last decision,
-  m/s.
+  m/s;
+- ``static_margin`` (off by default): this decision's route progress (m) times how far (m)
+  the ego's box is inside ``RewardConfig.margin_m`` of the nearest static token (a cone or a
+  warning sign: the works), m^2. Why: collisions charge only a touch, so a path that passes
+  the works 0.1 m off costs nothing, where the expert keeps about 1.5 m (insight 3, "small
+  margins"). Charged per metre of progress, so that crawling past does not pay and waiting
+  beside the works costs nothing. Parked cars are not charged: the expert itself passes an
+  accident 0.7 to 0.9 m off and a row of parked cars 1.15 m off; nor fences, which are not
+  tokens, so PlanT could not see what it is charged for.
 
 Weights are negative for penalties. An unknown term name raises.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
+from plantrl.envs.actors import ObjectClass
+from plantrl.envs.geometry import box_gap
 from plantrl.envs.plan import Plan
 from plantrl.envs.scoring import collision_class
+from plantrl.envs.world import World
 
 IMPACT_SCALE = 5.0  # m/s
 TERMS = (
@@ -54,6 +66,7 @@ TERMS = (
     "scenario_timeout",
     "off_route",
     "comfort",
+    "static_margin",
 )
 # Scaled so a 250 m route earns 2.5: returns stay near 1, where a fresh value head can
 # follow them within the critic warm-up. A 5 m/s vehicle impact costs as much as 400 m of
@@ -74,20 +87,29 @@ DEFAULT_WEIGHTS = {
     "scenario_timeout": -0.5,
     "off_route": -0.02,
     "comfort": 0.0,
+    "static_margin": 0.0,
 }
 
 
 @dataclass(frozen=True)
 class RewardConfig:
     weights: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_WEIGHTS))
+    # the gap ``static_margin`` asks for, m: about what the expert keeps from the works
+    # (the clearance probe's reading, docs/probes.md)
+    margin_m: float = 1.5
 
     def __post_init__(self) -> None:
+        if not (np.isfinite(self.margin_m) and self.margin_m > 0):
+            raise ValueError(f"RewardConfig.margin_m must be positive (metres), got {self.margin_m}")
         unknown = sorted(set(self.weights) - set(TERMS))
         if unknown:
             raise ValueError(f"RewardConfig.weights: unknown reward terms {unknown}; known: {list(TERMS)}")
         for name, w in self.weights.items():
             if not np.isfinite(w):
                 raise ValueError(f"RewardConfig.weights[{name!r}] must be finite, got {w}")
+        # a term left out weighs 0, spelt out so that configs from before a term existed
+        # compare equal to today's (a run folder resumes only with the same config)
+        object.__setattr__(self, "weights", {name: self.weights.get(name, 0.0) for name in TERMS})
 
     @classmethod
     def with_weights(cls, **weights: float) -> RewardConfig:
@@ -101,12 +123,34 @@ def crash_potential(events: dict[str, Any]) -> float:
     return -float(events["ego_speed"]) if events["crashed_unstopped"] else 0.0
 
 
+def static_gap(world: World, within: float) -> float:
+    """The gap (m) between the ego's box and the nearest static token's (cones, warning
+    signs). ``within`` bounds the search: tokens whose boxes cannot come within it of the
+    ego's are skipped, and ``inf`` comes back where none is left."""
+    a, e = world.actors, world.ego
+    assert e is not None
+    rows = np.flatnonzero(a.alive & a.solid & (a.cls == ObjectClass.STATIC))
+    # a cheap bound first: centres farther apart than within + both half-diagonals
+    reach = within + 0.5 * (np.hypot(a.length[rows], a.width[rows]) + np.hypot(a.length[e], a.width[e]))
+    rows = rows[np.linalg.norm(a.position[rows] - a.position[e], axis=1) < reach]
+
+    def box(row: int) -> tuple:
+        return (a.position[row], float(a.heading[row]), float(a.length[row]), float(a.width[row]))
+
+    return min((box_gap(box(e), box(int(r))) for r in rows), default=math.inf)
+
+
 def raw_terms(
-    events: dict[str, Any], progress_gain: float, speed_change: float = 0.0, braking: float = 0.0
+    events: dict[str, Any],
+    progress_gain: float,
+    speed_change: float = 0.0,
+    braking: float = 0.0,
+    margin_shortfall: float = 0.0,
 ) -> dict[str, float]:
     """Raw value of every term for one decision's ``info["events"]``; ``progress_gain`` is
     this decision's route progress (the events hold the total so far), ``braking`` the
-    shaping's potential difference."""
+    shaping's potential difference, ``margin_shortfall`` how far (m) the ego is inside the
+    margin of the nearest static token at the decision's end."""
     raw = dict.fromkeys(TERMS, 0.0)
     raw["progress"] = float(progress_gain)
     for c in events["collisions"]:
@@ -120,6 +164,7 @@ def raw_terms(
     raw["scenario_timeout"] = float(len(events["scenario_timeouts"]))
     raw["off_route"] = float(events["off_route_m"])
     raw["comfort"] = abs(speed_change)
+    raw["static_margin"] = max(float(progress_gain), 0.0) * max(float(margin_shortfall), 0.0)
     return raw
 
 
@@ -140,7 +185,11 @@ class RewardShaper:
         self._speed: float | None = None
         self._potential = 0.0  # an episode starts with no crash
 
-    def step(self, events: dict[str, Any], target_speed: float) -> dict[str, float]:
+    def step(
+        self, events: dict[str, Any], target_speed: float, static_gap_m: float = math.inf
+    ) -> dict[str, float]:
+        """The weighted terms of one decision; ``static_gap_m``: the ego's gap to the
+        nearest static token at its end (``static_gap``; only ``static_margin`` reads it)."""
         gain = float(events["progress_m"]) - self._progress
         self._progress = float(events["progress_m"])
         change = 0.0 if self._speed is None else target_speed - self._speed
@@ -148,8 +197,18 @@ class RewardShaper:
         potential = crash_potential(events)
         braking = self.gamma * potential - self._potential
         self._potential = potential
-        raw = raw_terms(events, gain, change, braking)
+        raw = raw_terms(events, gain, change, braking, self.cfg.margin_m - static_gap_m)
         return {name: self.cfg.weights.get(name, 0.0) * value for name, value in raw.items()}
+
+
+def driving_world(env: gym.Env) -> World:
+    """The live world under ``env``'s wrappers: a driving env's own, or the current route's
+    of a suite env (which holds one driving env per scenario in ``current``)."""
+    inner = env.unwrapped
+    world = getattr(getattr(inner, "current", inner), "world", None)
+    if world is None:
+        raise RuntimeError(f"{type(inner).__name__} holds no live world: reset() it first")
+    return world
 
 
 class RewardWrapper(gym.Wrapper):
@@ -166,6 +225,9 @@ class RewardWrapper(gym.Wrapper):
 
     def step(self, action: np.ndarray):
         obs, _, terminated, truncated, info = self.env.step(action)
-        terms = self.shaper.step(info["events"], Plan.from_action(action).target_speed)
+        gap = math.inf
+        if self.shaper.cfg.weights.get("static_margin", 0.0):  # the gap costs a box test per object
+            gap = static_gap(driving_world(self.env), self.shaper.cfg.margin_m)
+        terms = self.shaper.step(info["events"], Plan.from_action(action).target_speed, gap)
         info["reward_terms"] = terms
         return obs, float(sum(terms.values())), terminated, truncated, info

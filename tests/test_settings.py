@@ -69,3 +69,6 @@ def test_the_finetune_command_keeps_its_short_spellings() -> None:
     assert (cfg.seeds, cfg.sampler, cfg.total_decisions) == ((3,), "plan", 64)
     assert finetune_config([], decisions=None, seeds="7,8").seeds == (7, 8)
     assert finetune_config([], decisions=None, seeds=None) == FinetuneConfig()
+    # the reward's own fields keep their name; terms take the short spelling beside them
+    cfg = finetune_config(["reward.margin_m=2.0", "reward.static_margin=-0.1"], decisions=None, seeds=None)
+    assert (cfg.reward.margin_m, cfg.reward.weights["static_margin"]) == (2.0, -0.1)

@@ -10,8 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from plantrl.envs.geometry import box_gap
 from plantrl.eval import probes
-from plantrl.eval.probes import PROBES, box_gap, path_y_at, run_probe
+from plantrl.eval.probes import PROBES, path_y_at, run_probe
 from plantrl.eval.report import probe_overview, probes_section, verdict
 
 

@@ -5,8 +5,19 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from plantrl.envs.actors import Kind, ObjectClass
+from plantrl.envs.env import PlanTDrivingEnv
 from plantrl.envs.events import Collision, StepEvents
-from plantrl.rl_finetune.rewards import DEFAULT_WEIGHTS, TERMS, RewardConfig, RewardShaper, raw_terms
+from plantrl.policies.drivers import make_driver
+from plantrl.rl_finetune.rewards import (
+    DEFAULT_WEIGHTS,
+    TERMS,
+    RewardConfig,
+    RewardShaper,
+    RewardWrapper,
+    raw_terms,
+    static_gap,
+)
 
 
 def _collision(other_class: str, impact: float, standing: bool = False) -> Collision:
@@ -122,3 +133,60 @@ def test_the_braking_shaping_pays_for_braking_after_a_crash_and_sums_to_nothing_
     assert sum(gamma**t * r for t, r in enumerate(raw)) == pytest.approx(0.0, abs=1e-9)
     with pytest.raises(ValueError, match="gamma"):
         RewardShaper(RewardConfig(), 0.0)
+
+
+def test_the_static_margin_charges_progress_made_inside_the_margin_only() -> None:
+    raw = raw_terms(StepEvents().to_dict(), 4.0, margin_shortfall=0.5)
+    assert raw["static_margin"] == pytest.approx(2.0)  # 4 m of progress, 0.5 m inside: m^2
+    assert raw_terms(StepEvents().to_dict(), 4.0, margin_shortfall=-0.3)["static_margin"] == 0  # outside
+    assert raw_terms(StepEvents().to_dict(), 0.0, margin_shortfall=1.5)["static_margin"] == 0  # waiting
+    cfg = RewardConfig.with_weights(static_margin=-0.1)
+    steps = [StepEvents(progress_m=2.0), StepEvents(progress_m=5.0)]
+    shaper = RewardShaper(cfg)
+    terms = [shaper.step(e.to_dict(), 8.0, static_gap_m=g) for e, g in zip(steps, [1.0, 0.2], strict=True)]
+    assert [t["static_margin"] for t in terms] == pytest.approx([-0.1 * 2.0 * 0.5, -0.1 * 3.0 * 1.3])
+    assert RewardShaper().step(steps[0].to_dict(), 8.0, static_gap_m=0.0)["static_margin"] == 0  # off
+    with pytest.raises(ValueError, match="margin_m"):
+        RewardConfig(margin_m=0.0)
+
+
+def test_the_static_gap_is_to_the_works_and_not_to_parked_cars_or_fences() -> None:
+    env = PlanTDrivingEnv({"scenario": "construction_obstacle"})
+    env.reset(seed=0)
+    w = env.world
+    a, e = w.actors, w.ego
+    cone = int(np.flatnonzero(a.kind == Kind.CONE)[0])
+    a.alive[np.flatnonzero(a.cls == ObjectClass.STATIC)] = False
+    a.alive[cone] = True  # one cone of the works left
+    # the ego set down 0.8 m beside the cone's side, parallel to it
+    a.heading[e] = a.heading[cone]
+    side = np.array([-np.sin(a.heading[cone]), np.cos(a.heading[cone])])
+    a.position[e] = a.position[cone] + side * (a.width[cone] / 2 + 0.8 + a.width[e] / 2)
+    assert static_gap(w, 1.5) == pytest.approx(0.8, abs=0.05)
+    a.position[e] += side * 20.0  # 20 m farther: out of reach
+    assert static_gap(w, 1.5) == np.inf
+    a.position[e] -= side * 20.0
+    # a parked car and a fence where the cone was are not charged
+    a.kind[cone], a.cls[cone], a.alive[cone] = Kind.PARKED_CAR, ObjectClass.VEHICLE, True
+    assert static_gap(w, 1.5) == np.inf
+    a.kind[cone], a.cls[cone] = Kind.FENCE, ObjectClass.LAYOUT
+    assert static_gap(w, 1.5) == np.inf
+
+
+def test_the_wrapper_reads_the_gap_from_the_live_world_only_when_the_term_is_on() -> None:
+    def margin_cost(cfg: RewardConfig) -> float:
+        env = RewardWrapper(PlanTDrivingEnv({"scenario": "construction_obstacle"}), cfg)
+        driver = make_driver("expert")  # passes the works about 1.6 m off
+        obs, _ = env.reset(seed=0)
+        driver.reset(env.unwrapped)
+        total, done = 0.0, False
+        while not done:
+            obs, _, terminated, truncated, info = env.step(driver.act(env.unwrapped, obs))
+            total += info["reward_terms"]["static_margin"]
+            done = terminated or truncated
+        return total
+
+    weights = RewardConfig.with_weights(static_margin=-0.1).weights
+    assert margin_cost(RewardConfig(weights, margin_m=3.0)) < -0.5
+    assert margin_cost(RewardConfig(weights, margin_m=1.0)) == 0
+    assert margin_cost(RewardConfig(margin_m=3.0)) == 0.0  # the term off

@@ -16,6 +16,7 @@ from plantrl.rl_finetune import soup
 from plantrl.rl_finetune.finetune import finetune
 from plantrl.rl_finetune.finetune_config import FinetuneConfig
 from plantrl.rl_finetune.ppo import start_run_folder
+from plantrl.rl_finetune.rewards import RewardConfig
 from plantrl.rl_finetune.soup import RunsFailed, greedy_soup, learner_threads, member_folder, run_cores
 
 # three iterations per run: the first is the critic warm-up, the second moves the actor, the
@@ -184,6 +185,14 @@ def test_seeds_are_distinct_integers_and_a_config_from_before_them_reads_as_one_
     start_run_folder(tiny_plant_run, run, FinetuneConfig(seeds=(2,)))
     with pytest.raises(ValueError, match="another config"):
         start_run_folder(tiny_plant_run, run, FinetuneConfig(seeds=(3,)))
+    # and one written before the reward's static margin existed resumes under today's defaults
+    before_margin = FinetuneConfig(seeds=(2,)).to_dict()
+    del before_margin["reward"]["margin_m"], before_margin["reward"]["weights"]["static_margin"]
+    (run / "config.json").write_text(json.dumps({"init": init, "finetune": before_margin}))
+    start_run_folder(tiny_plant_run, run, FinetuneConfig(seeds=(2,)))
+    (run / "config.json").write_text(json.dumps({"init": init, "finetune": before_margin}))
+    with pytest.raises(ValueError, match="another config"):
+        start_run_folder(tiny_plant_run, run, FinetuneConfig(seeds=(2,), reward=RewardConfig(margin_m=2.0)))
 
 
 def _fake_runs(init: Path, out: Path, seeds: tuple[int, ...]) -> None:
