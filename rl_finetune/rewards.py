@@ -30,9 +30,9 @@ weight x raw. Terms (raw value):
   warning sign: the works), m^2. Why: collisions charge only a touch, so a path that passes
   the works 0.1 m off costs nothing, where the expert keeps about 1.5 m (insight 3, "small
   margins"). Charged per metre of progress, so that crawling past does not pay and waiting
-  beside the works costs nothing. Parked cars are not charged: the expert itself passes an
-  accident 0.7 to 0.9 m off and a row of parked cars 1.15 m off; nor fences, which are not
-  tokens, so PlanT could not see what it is charged for.
+  beside the works costs nothing. Parked cars are not charged, as the expert itself passes
+  accidents and rows of parked cars closer than 1.5 m; nor fences, which are not tokens, so
+  PlanT could not see what it is charged for.
 
 Weights are negative for penalties. An unknown term name raises.
 """
