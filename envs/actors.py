@@ -132,6 +132,12 @@ class Actors:
     def __len__(self) -> int:
         return int(self.id.shape[0])
 
+    def box(self, row: int) -> tuple[np.ndarray, float, float, float]:
+        """The row's oriented box ``(centre, yaw, length, width)``, as ``envs/geometry``'s box
+        functions take it (the centre a copy, so the box outlives the next tick)."""
+        centre = self.position[row].copy()
+        return (centre, float(self.heading[row]), float(self.length[row]), float(self.width[row]))
+
     def append(
         self,
         kind: Kind,

@@ -154,11 +154,6 @@ def episode(
             return env, steps, records, png
 
 
-def actor_box(world: Any, row: int) -> tuple:
-    a = world.actors
-    return (a.position[row].copy(), float(a.heading[row]), float(a.length[row]), float(a.width[row]))
-
-
 def _rows_of(world: Any, selector: Selector) -> np.ndarray:
     """Rows of a live world's actors that match (a selector reads only ``.actors``)."""
     return selector.rows(SimpleNamespace(actors=world.actors))  # type: ignore[arg-type]
@@ -302,7 +297,7 @@ def _clear_of(plan: Plan, world: Any, boxes: np.ndarray) -> tuple[bool | None, f
         centre = world.actors.position[row]
         if np.linalg.norm(centre - world.actors.position[e]) > reach + 2.0:
             continue  # the 19 m path does not get there
-        gaps.append(float(point_box_distance(dense, *actor_box(world, row)).min()))
+        gaps.append(float(point_box_distance(dense, *world.actors.box(row)).min()))
     if not gaps:
         return None, float("nan")
     gap = min(gaps) - EGO_HALF_WIDTH
@@ -384,8 +379,8 @@ def _clearance(driver: Any, seeds: list[int]) -> list[dict[str, Any]]:
 
 def _construction_gap(env: Any, plan: Plan) -> float:
     w = env.world
-    ego = actor_box(w, w.ego)
-    return min((box_gap(ego, actor_box(w, row)) for row in _rows_of(w, CONSTRUCTION)), default=math.inf)
+    ego = w.actors.box(w.ego)
+    return min((box_gap(ego, w.actors.box(row)) for row in _rows_of(w, CONSTRUCTION)), default=math.inf)
 
 
 def _clearance_headline(rows: list[dict[str, Any]]) -> float:

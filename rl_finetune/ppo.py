@@ -397,8 +397,8 @@ def start_run_folder(init: Path, out: Path, cfg: FinetuneConfig) -> Path:
     """Checks ``init`` and a config already in ``out``, writes ``out/config.json``; returns
     the resolved checkpoint. A resumed run may be given a longer budget; anything else must
     match (a config.json written before ``seeds`` existed reads as its one seed, one without a
-    field added since as that field's default); the soup of
-    several runs may change too (``soup.py`` remakes ``model.pt`` from the same runs)."""
+    field added since as that field's default); the soup of several runs may change too
+    (``soup.py`` remakes ``model.pt`` from the same runs)."""
     out.mkdir(parents=True, exist_ok=True)
     ckpt = checkpoint.resolve(init)
     if checkpoint.load(ckpt)[0].cfg.map_token:

@@ -133,11 +133,8 @@ def static_gap(world: World, within: float) -> float:
     # a cheap bound first: centres farther apart than within + both half-diagonals
     reach = within + 0.5 * (np.hypot(a.length[rows], a.width[rows]) + np.hypot(a.length[e], a.width[e]))
     rows = rows[np.linalg.norm(a.position[rows] - a.position[e], axis=1) < reach]
-
-    def box(row: int) -> tuple:
-        return (a.position[row], float(a.heading[row]), float(a.length[row]), float(a.width[row]))
-
-    return min((box_gap(box(e), box(int(r))) for r in rows), default=math.inf)
+    ego = a.box(e)
+    return min((box_gap(ego, a.box(int(r))) for r in rows), default=math.inf)
 
 
 def raw_terms(
