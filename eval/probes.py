@@ -383,9 +383,18 @@ def _construction_gap(env: Any, plan: Plan) -> float:
     return min((box_gap(ego, w.actors.box(row)) for row in _rows_of(w, CONSTRUCTION)), default=math.inf)
 
 
+def _clearance_reached(rows: list[dict[str, Any]]) -> list[float]:
+    """The minimum gap per episode that gets past the works or hits them (a hit reads 0 m);
+    every episode's when none does."""
+    reached = [r for r in rows if r["passed"] or r["static_collisions"]]
+    return [0.0 if r["static_collisions"] else float(r["min_clearance_m"]) for r in (reached or rows)]
+
+
 def _clearance_headline(rows: list[dict[str, Any]]) -> float:
-    passed = [r for r in rows if r["passed"]]
-    return float(np.mean([r["min_clearance_m"] for r in (passed or rows)]))
+    """The tightest pass, not the mean one: a driver that grazes the works on some seeds and
+    swings wide on others averages to about the expert's margin, and grazing is the failure
+    the paper reports."""
+    return min(_clearance_reached(rows))
 
 
 CLEARANCE_RULE = Rule(
@@ -799,8 +808,9 @@ PROBES: dict[str, Probe] = {
             3,
             "closed-loop",
             "How close does the driven path come to the obstacle it goes around?",
-            "mean over the episodes that get past the works of the minimum gap (m) between the ego's box "
-            "and any construction box (over all episodes when none does)",
+            "the smallest, over the episodes that get past the works or hit them, of the minimum gap (m) "
+            "between the ego's box and any construction box (0 for a hit; over all episodes when none "
+            "gets there)",
             "m",
             _clearance,
             _clearance_headline,
@@ -809,6 +819,7 @@ PROBES: dict[str, Probe] = {
             lambda rows: {
                 "passed_share": _mean(rows, "passed"),
                 "static_collisions": _mean(rows, "static_collisions"),
+                "mean_clearance_m": float(np.mean(_clearance_reached(rows))),
             },
             CLEARANCE_RULE,
         ),

@@ -53,6 +53,22 @@ def test_a_probe_writes_its_outputs_and_the_expert_behaves(
         assert float(row["distance_after_crash_m"]) >= 0.0  # measured, whether it stopped or not
 
 
+def test_the_clearance_headline_is_the_tightest_pass_and_a_hit_reads_zero() -> None:
+    """Two grazes and three wide passes average to about the expert's margin (1.2 m); the
+    headline reads the graze. Episodes that neither pass nor hit the works do not count."""
+    probe = PROBES["clearance"]
+
+    def row(gap: float, passed: int, hits: int) -> dict[str, float | int]:
+        return {"min_clearance_m": gap, "passed": passed, "static_collisions": hits}
+
+    mixed = [row(0.05, 1, 2), row(0.1, 0, 1), row(2.0, 1, 0), row(2.0, 1, 0), row(2.0, 1, 0)]
+    assert probe.summarise(mixed) == 0.0
+    assert probe.details(mixed)["mean_clearance_m"] == pytest.approx(1.2)
+    careful = [row(1.4, 1, 0), row(1.6, 1, 0), row(0.3, 0, 0)]  # the last stops short of the works
+    assert probe.summarise(careful) == pytest.approx(1.4)
+    assert probe.summarise([row(0.3, 0, 0), row(0.5, 0, 0)]) == pytest.approx(0.3)  # none gets there
+
+
 def test_verdicts_follow_the_readings() -> None:
     details = {"crashed_share": 1.0, "speed_3s_after": 5.0, "min_speed_without_crash": 0.0}
     probe = {
