@@ -33,6 +33,14 @@ weight x raw. Terms (raw value):
   beside the works costs nothing. Parked cars are not charged, as the expert itself passes
   accidents and rows of parked cars closer than 1.5 m; nor fences, which are not tokens, so
   PlanT could not see what it is charged for.
+- ``forced_braking`` (off by default): how much harder than ``RewardConfig.tolerated_braking``
+  (m/s^2) the ego, at the decision's end, makes a driving car brake to stop short of it: the
+  largest ``closing_speed^2 / (2 x gap)`` over the cars that head toward the ego (more than
+  60 degrees off its heading: oncoming and crossing traffic) with the ego's box in their path
+  (``braking_demand``). Why: the cars brake for an ego in their way, so pulling out in front
+  of them rarely ends in a collision and costs nothing, where the expert waits for a gap
+  (insight 4: PlanT reads its own rotation as "the road is clear"). Cars behind the ego in its
+  direction are not counted: slowing for a braking ego ahead is their job.
 
 Weights are negative for penalties. An unknown term name raises.
 """
@@ -46,8 +54,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from plantrl.envs.actors import ObjectClass
-from plantrl.envs.geometry import box_gap
+from plantrl.envs.actors import Kind, ObjectClass
+from plantrl.envs.geometry import box_corners, box_gap, wrap_angle
 from plantrl.envs.plan import Plan
 from plantrl.envs.scoring import collision_class
 from plantrl.envs.world import World
@@ -67,6 +75,7 @@ TERMS = (
     "off_route",
     "comfort",
     "static_margin",
+    "forced_braking",
 )
 # Scaled so a 250 m route earns 2.5: returns stay near 1, where a fresh value head can
 # follow them within the critic warm-up. A 5 m/s vehicle impact costs as much as 400 m of
@@ -88,6 +97,7 @@ DEFAULT_WEIGHTS = {
     "off_route": -0.02,
     "comfort": 0.0,
     "static_margin": 0.0,
+    "forced_braking": 0.0,
 }
 
 
@@ -97,10 +107,17 @@ class RewardConfig:
     # the gap ``static_margin`` asks for, m: about what the expert keeps from the works
     # (the clearance probe's reading, docs/probes.md)
     margin_m: float = 1.5
+    # the braking ``forced_braking`` lets the ego ask of oncoming and crossing cars, m/s^2:
+    # ordinary braking, well inside IDM's comfortable 5 m/s^2
+    tolerated_braking: float = 2.0
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.margin_m) and self.margin_m > 0):
             raise ValueError(f"RewardConfig.margin_m must be positive (metres), got {self.margin_m}")
+        if not (np.isfinite(self.tolerated_braking) and self.tolerated_braking >= 0):
+            raise ValueError(
+                f"RewardConfig.tolerated_braking must be >= 0 (m/s^2), got {self.tolerated_braking}"
+            )
         unknown = sorted(set(self.weights) - set(TERMS))
         if unknown:
             raise ValueError(f"RewardConfig.weights: unknown reward terms {unknown}; known: {list(TERMS)}")
@@ -137,17 +154,44 @@ def static_gap(world: World, within: float) -> float:
     return min((box_gap(ego, a.box(int(r))) for r in rows), default=math.inf)
 
 
+def braking_demand(world: World, horizon: float = 60.0) -> float:
+    """The deceleration (m/s^2) that the car the ego presses hardest needs to stop short of
+    the ego's box: ``closing_speed^2 / (2 x gap)``, over the driving cars (not parked, above
+    0.5 m/s) that head more than 60 degrees off the ego's heading, with the ego's box ahead of
+    them within ``horizon`` m and across their width (plus 0.3 m each side). 0 where none."""
+    a, e = world.actors, world.ego
+    assert e is not None
+    cars = np.flatnonzero(a.alive & np.isin(a.kind, (Kind.CAR, Kind.EMERGENCY_CAR)) & (a.speed > 0.5))
+    cars = cars[np.cos(wrap_angle(a.heading[cars] - a.heading[e])) < 0.5]
+    if cars.size == 0:
+        return 0.0
+    forward = np.stack([np.cos(a.heading[cars]), np.sin(a.heading[cars])], axis=1)  # (n, 2)
+    left = np.stack([-forward[:, 1], forward[:, 0]], axis=1)
+    rel = box_corners(*a.box(e))[None] - a.position[cars][:, None]  # (n, 4, 2): ego corners
+    along = np.einsum("nkd,nd->nk", rel, forward)
+    across = np.einsum("nkd,nd->nk", rel, left)
+    gap = along.min(axis=1) - a.length[cars] / 2
+    half = a.width[cars] / 2 + 0.3
+    in_path = (gap > 0) & (gap < horizon) & (across.max(axis=1) > -half) & (across.min(axis=1) < half)
+    ego_velocity = a.speed[e] * np.array([np.cos(a.heading[e]), np.sin(a.heading[e])])
+    closing = a.speed[cars] - forward @ ego_velocity
+    demand = np.where(in_path & (closing > 0), closing**2 / (2 * np.maximum(gap, 0.5)), 0.0)
+    return float(demand.max())
+
+
 def raw_terms(
     events: dict[str, Any],
     progress_gain: float,
     speed_change: float = 0.0,
     braking: float = 0.0,
     margin_shortfall: float = 0.0,
+    forced_deceleration: float = 0.0,
 ) -> dict[str, float]:
     """Raw value of every term for one decision's ``info["events"]``; ``progress_gain`` is
     this decision's route progress (the events hold the total so far), ``braking`` the
     shaping's potential difference, ``margin_shortfall`` how far (m) the ego is inside the
-    margin of the nearest static token at the decision's end."""
+    margin of the nearest static token at the decision's end, ``forced_deceleration`` how
+    much harder (m/s^2) than tolerated it makes a car brake then."""
     raw = dict.fromkeys(TERMS, 0.0)
     raw["progress"] = float(progress_gain)
     for c in events["collisions"]:
@@ -162,6 +206,7 @@ def raw_terms(
     raw["off_route"] = float(events["off_route_m"])
     raw["comfort"] = abs(speed_change)
     raw["static_margin"] = max(float(progress_gain), 0.0) * max(float(margin_shortfall), 0.0)
+    raw["forced_braking"] = max(float(forced_deceleration), 0.0)
     return raw
 
 
@@ -183,10 +228,16 @@ class RewardShaper:
         self._potential = 0.0  # an episode starts with no crash
 
     def step(
-        self, events: dict[str, Any], target_speed: float, static_gap_m: float = math.inf
+        self,
+        events: dict[str, Any],
+        target_speed: float,
+        static_gap_m: float = math.inf,
+        braking_demand_ms2: float = 0.0,
     ) -> dict[str, float]:
         """The weighted terms of one decision; ``static_gap_m``: the ego's gap to the
-        nearest static token at its end (``static_gap``; only ``static_margin`` reads it)."""
+        nearest static token at its end (``static_gap``; only ``static_margin`` reads it);
+        ``braking_demand_ms2``: the braking it asks of a car then (``braking_demand``; only
+        ``forced_braking`` reads it)."""
         gain = float(events["progress_m"]) - self._progress
         self._progress = float(events["progress_m"])
         change = 0.0 if self._speed is None else target_speed - self._speed
@@ -194,7 +245,8 @@ class RewardShaper:
         potential = crash_potential(events)
         braking = self.gamma * potential - self._potential
         self._potential = potential
-        raw = raw_terms(events, gain, change, braking, self.cfg.margin_m - static_gap_m)
+        forced = braking_demand_ms2 - self.cfg.tolerated_braking
+        raw = raw_terms(events, gain, change, braking, self.cfg.margin_m - static_gap_m, forced)
         return {name: self.cfg.weights.get(name, 0.0) * value for name, value in raw.items()}
 
 
@@ -222,9 +274,13 @@ class RewardWrapper(gym.Wrapper):
 
     def step(self, action: np.ndarray):
         obs, _, terminated, truncated, info = self.env.step(action)
-        gap = math.inf
-        if self.shaper.cfg.weights.get("static_margin", 0.0):  # the gap costs a box test per object
+        # each costs geometry per object, so only a term that is on reads the world
+        weights = self.shaper.cfg.weights
+        gap, demand = math.inf, 0.0
+        if weights["static_margin"]:
             gap = static_gap(driving_world(self.env), self.shaper.cfg.margin_m)
-        terms = self.shaper.step(info["events"], Plan.from_action(action).target_speed, gap)
+        if weights["forced_braking"]:
+            demand = braking_demand(driving_world(self.env))
+        terms = self.shaper.step(info["events"], Plan.from_action(action).target_speed, gap, demand)
         info["reward_terms"] = terms
         return obs, float(sum(terms.values())), terminated, truncated, info

@@ -72,3 +72,7 @@ def test_the_finetune_command_keeps_its_short_spellings() -> None:
     # the reward's own fields keep their name; terms take the short spelling beside them
     cfg = finetune_config(["reward.margin_m=2.0", "reward.static_margin=-0.1"], decisions=None, seeds=None)
     assert (cfg.reward.margin_m, cfg.reward.weights["static_margin"]) == (2.0, -0.1)
+    cfg = finetune_config(
+        ["reward.tolerated_braking=3", "reward.forced_braking=-0.1"], decisions=None, seeds=None
+    )
+    assert (cfg.reward.tolerated_braking, cfg.reward.weights["forced_braking"]) == (3.0, -0.1)

@@ -15,6 +15,7 @@ from plantrl.rl_finetune.rewards import (
     RewardConfig,
     RewardShaper,
     RewardWrapper,
+    braking_demand,
     raw_terms,
     static_gap,
 )
@@ -190,3 +191,45 @@ def test_the_wrapper_reads_the_gap_from_the_live_world_only_when_the_term_is_on(
     assert margin_cost(RewardConfig(weights, margin_m=3.0)) < -0.5
     assert margin_cost(RewardConfig(weights, margin_m=1.0)) == 0
     assert margin_cost(RewardConfig(margin_m=3.0)) == 0.0  # the term off
+
+
+def test_the_braking_demand_is_of_cars_heading_at_the_ego_with_it_in_their_path() -> None:
+    env = PlanTDrivingEnv({"scenario": "construction_obstacle"})
+    env.reset(seed=0)
+    w = env.world
+    a, e = w.actors, w.ego
+    car = int(np.flatnonzero(a.kind == Kind.CAR)[0])
+    a.alive[:] = False
+    a.alive[[e, car]] = True
+    forward = np.array([np.cos(a.heading[e]), np.sin(a.heading[e])])
+    left = np.array([-forward[1], forward[0]])
+
+    def set_car(ahead: float, aside: float, turn: float, speed: float) -> float:
+        gap_centres = a.length[e] / 2 + ahead + a.length[car] / 2
+        a.position[car] = a.position[e] + forward * gap_centres + left * aside
+        a.heading[car], a.speed[car] = a.heading[e] + turn, speed
+        return braking_demand(w)
+
+    a.speed[e] = 5.0
+    # oncoming in the ego's lane, 20 m between the bumpers, closing at 10 + 5 m/s
+    assert set_car(20.0, 0.0, np.pi, 10.0) == pytest.approx(15.0**2 / 40.0, rel=1e-6)
+    assert set_car(20.0, 3.5, np.pi, 10.0) == 0.0  # in the next lane: the ego is not in its path
+    assert set_car(20.0, 1.5, np.pi, 10.0) > 0.0  # the ego's box half in its path
+    assert set_car(90.0, 0.0, np.pi, 10.0) == 0.0  # beyond the horizon
+    assert set_car(20.0, 0.0, np.pi / 2, 10.0) == 0.0  # crossing, but the ego is not ahead of it
+    assert set_car(-(a.length[e] + a.length[car] + 20.0), 0.0, 0.0, 10.0) == 0.0  # behind, same way
+    assert set_car(20.0, 0.0, np.pi, 0.0) == 0.0  # standing cars brake for nothing
+    a.kind[car] = Kind.PARKED_CAR
+    assert set_car(20.0, 0.0, np.pi, 10.0) == 0.0
+
+
+def test_forced_braking_charges_the_braking_beyond_the_tolerated() -> None:
+    cfg = RewardConfig.with_weights(forced_braking=-0.1)
+    shaper = RewardShaper(RewardConfig(cfg.weights, tolerated_braking=2.0))
+    terms = [
+        shaper.step(StepEvents().to_dict(), 8.0, braking_demand_ms2=d)["forced_braking"] for d in (1.0, 5.0)
+    ]
+    assert terms == pytest.approx([0.0, -0.1 * 3.0])
+    assert RewardShaper().step(StepEvents().to_dict(), 8.0, braking_demand_ms2=9.0)["forced_braking"] == 0
+    with pytest.raises(ValueError, match="tolerated_braking"):
+        RewardConfig(tolerated_braking=-1.0)
