@@ -20,19 +20,19 @@ import numpy as np
 from plantrl.envs.env import PlanTDrivingEnv
 from plantrl.envs.perturb import IDENTITY, SWEEPS, Perturbation
 from plantrl.envs.suites import get_suite
-from plantrl.policies.drivers import make_driver
+from plantrl.policies.drivers import Driver, make_driver
 from plantrl.rl_finetune.rewards import RewardConfig, braking_demand
 
 FAMILY = "construction_obstacle"
 
 
-def episode_demands(driver: object, seed: int, perturbation: Perturbation) -> tuple[np.ndarray, int]:
+def episode_demands(driver: Driver, seed: int, perturbation: Perturbation) -> tuple[np.ndarray, int]:
     env = PlanTDrivingEnv({"scenario": FAMILY})
     obs, _ = env.reset(seed=seed, options={"perturbation": perturbation})
-    driver.reset(env)  # type: ignore[attr-defined]
+    driver.reset(env)
     demands, collisions, done = [], 0, False
     while not done:
-        obs, _, terminated, truncated, info = env.step(driver.act(env, obs))  # type: ignore[attr-defined]
+        obs, _, terminated, truncated, info = env.step(driver.act(env, obs))
         assert env.world is not None
         demands.append(braking_demand(env.world))
         collisions += len(info["events"]["collisions"])
