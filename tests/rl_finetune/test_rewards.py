@@ -8,6 +8,7 @@ import pytest
 from plantrl.envs.actors import Kind, ObjectClass
 from plantrl.envs.env import PlanTDrivingEnv
 from plantrl.envs.events import Collision, StepEvents
+from plantrl.envs.world import World
 from plantrl.policies.drivers import make_driver
 from plantrl.rl_finetune.rewards import (
     DEFAULT_WEIGHTS,
@@ -151,14 +152,22 @@ def test_the_static_margin_charges_progress_made_inside_the_margin_only() -> Non
         RewardConfig(margin_m=0.0)
 
 
-def test_the_static_gap_is_to_the_works_and_not_to_parked_cars_or_fences() -> None:
+def _ego_and_one(kind: Kind) -> tuple[World, int]:
+    """construction_obstacle's world at reset with only the ego and its first actor of ``kind``
+    left alive."""
     env = PlanTDrivingEnv({"scenario": "construction_obstacle"})
     env.reset(seed=0)
-    w = env.world
+    assert env.world is not None
+    a = env.world.actors
+    row = int(np.flatnonzero(a.kind == kind)[0])
+    a.alive[:] = False
+    a.alive[[env.world.ego, row]] = True
+    return env.world, row
+
+
+def test_the_static_gap_is_to_the_works_and_not_to_parked_cars_or_fences() -> None:
+    w, cone = _ego_and_one(Kind.CONE)
     a, e = w.actors, w.ego
-    cone = int(np.flatnonzero(a.kind == Kind.CONE)[0])
-    a.alive[np.flatnonzero(a.cls == ObjectClass.STATIC)] = False
-    a.alive[cone] = True  # one cone of the works left
     # the ego set down 0.8 m beside the cone's side, parallel to it
     a.heading[e] = a.heading[cone]
     side = np.array([-np.sin(a.heading[cone]), np.cos(a.heading[cone])])
@@ -194,13 +203,8 @@ def test_the_wrapper_reads_the_gap_from_the_live_world_only_when_the_term_is_on(
 
 
 def test_the_braking_demand_is_of_cars_heading_at_the_ego_with_it_in_their_path() -> None:
-    env = PlanTDrivingEnv({"scenario": "construction_obstacle"})
-    env.reset(seed=0)
-    w = env.world
+    w, car = _ego_and_one(Kind.CAR)
     a, e = w.actors, w.ego
-    car = int(np.flatnonzero(a.kind == Kind.CAR)[0])
-    a.alive[:] = False
-    a.alive[[e, car]] = True
     forward = np.array([np.cos(a.heading[e]), np.sin(a.heading[e])])
     left = np.array([-forward[1], forward[0]])
 
