@@ -55,7 +55,7 @@ import gymnasium as gym
 import numpy as np
 
 from plantrl.envs.actors import Kind, ObjectClass
-from plantrl.envs.geometry import box_corners, box_gap, wrap_angle
+from plantrl.envs.geometry import box_corners, box_gap
 from plantrl.envs.plan import Plan
 from plantrl.envs.scoring import collision_class
 from plantrl.envs.world import World
@@ -162,7 +162,7 @@ def braking_demand(world: World, horizon: float = 60.0) -> float:
     a, e = world.actors, world.ego
     assert e is not None
     cars = np.flatnonzero(a.alive & np.isin(a.kind, (Kind.CAR, Kind.EMERGENCY_CAR)) & (a.speed > 0.5))
-    cars = cars[np.cos(wrap_angle(a.heading[cars] - a.heading[e])) < 0.5]
+    cars = cars[np.cos(a.heading[cars] - a.heading[e]) < 0.5]  # cos needs no wrapping
     if cars.size == 0:
         return 0.0
     forward = np.stack([np.cos(a.heading[cars]), np.sin(a.heading[cars])], axis=1)  # (n, 2)

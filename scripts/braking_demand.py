@@ -17,9 +17,9 @@ import argparse
 
 import numpy as np
 
-from plantrl.envs.env import PlanTDrivingEnv
 from plantrl.envs.perturb import IDENTITY, SWEEPS, Perturbation
 from plantrl.envs.suites import get_suite
+from plantrl.eval.probes import episode
 from plantrl.policies.drivers import Driver, make_driver
 from plantrl.rl_finetune.rewards import RewardConfig, braking_demand
 
@@ -27,17 +27,11 @@ FAMILY = "construction_obstacle"
 
 
 def episode_demands(driver: Driver, seed: int, perturbation: Perturbation) -> tuple[np.ndarray, int]:
-    env = PlanTDrivingEnv({"scenario": FAMILY})
-    obs, _ = env.reset(seed=seed, options={"perturbation": perturbation})
-    driver.reset(env)
-    demands, collisions, done = [], 0, False
-    while not done:
-        obs, _, terminated, truncated, info = env.step(driver.act(env, obs))
-        assert env.world is not None
-        demands.append(braking_demand(env.world))
-        collisions += len(info["events"]["collisions"])
-        done = terminated or truncated
-    return np.array(demands), collisions
+    """The braking demand after each decision of one episode, and its collisions."""
+    _, steps, demands, _ = episode(
+        driver, FAMILY, seed, perturbation, on_step=lambda env, plan: braking_demand(env.world)
+    )
+    return np.array(demands), sum(len(s["collisions"]) for s in steps)
 
 
 def main() -> None:
